@@ -1,0 +1,224 @@
+"""Training of the skeleton U-Net on CRDLD-layout folders (image/, label/), optionally mixed
+with simulator frames in the same layout (``rownav sim dataset``).
+
+Everything is preloaded at the network's input size, augmented with vectorised OpenCV
+ops, and seeded so that one seed gives one model.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import random
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from navigator.perception.imageio import list_images, read_image
+
+INPUT_SIZE = 256
+
+
+@dataclass
+class TrainConfig:
+    data: list[Path]
+    out: Path
+    epochs: int = 40
+    batch_size: int = 16
+    lr: float = 3e-3
+    seed: int = 0
+    widths: tuple[int, ...] = (16, 32, 48, 64, 96)
+    val: Path | None = None
+    threads: int = 2
+    limit: int | None = None
+    extra_weight: list[float] = field(default_factory=list)
+
+
+def load_split(folder: Path, limit: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Images (N,S,S,3) uint8 RGB and skeleton labels (N,S,S) uint8 {0,255} at INPUT_SIZE."""
+    names = list_images(folder / "image")
+    if limit:
+        names = names[:limit]
+    images, labels = [], []
+    for path in names:
+        label_path = folder / "label" / path.name
+        if not label_path.exists():
+            candidates = list((folder / "label").glob(path.stem + ".*"))
+            if not candidates:
+                continue
+            label_path = candidates[0]
+        rgb = read_image(path)
+        lab = cv2.imread(str(label_path), cv2.IMREAD_GRAYSCALE)
+        if lab is None:
+            continue
+        images.append(cv2.resize(rgb, (INPUT_SIZE, INPUT_SIZE), interpolation=cv2.INTER_AREA))
+        lab = cv2.resize(lab, (INPUT_SIZE, INPUT_SIZE), interpolation=cv2.INTER_LINEAR)
+        labels.append(np.where(lab >= 128, 255, 0).astype(np.uint8))
+    return np.stack(images), np.stack(labels)
+
+
+def label_to_target(label: np.ndarray) -> np.ndarray:
+    """256 px skeleton label (0/255) -> float target at the head's 128 px resolution."""
+    thick = cv2.dilate(label, np.ones((3, 3), np.uint8))
+    small = cv2.resize(thick, (label.shape[1] // 2, label.shape[0] // 2), interpolation=cv2.INTER_AREA)
+    return (small >= 64).astype(np.float32)
+
+
+def augment(rgb: np.ndarray, label: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Geometric (flip, scale, shift, small rotation) and photometric (light, colour, shadow,
+    blur, noise) augmentation of one sample."""
+    s = rgb.shape[0]
+    if rng.random() < 0.5:
+        rgb, label = rgb[:, ::-1], label[:, ::-1]
+    angle = rng.normal(0, 6)
+    scale = rng.uniform(1.0, 1.3)
+    tx, ty = rng.normal(0, 0.06 * s, size=2)
+    m = cv2.getRotationMatrix2D((s / 2, s / 2), angle, scale)
+    m[:, 2] += (tx, ty)
+    rgb = cv2.warpAffine(np.ascontiguousarray(rgb), m, (s, s), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
+    label = cv2.warpAffine(np.ascontiguousarray(label), m, (s, s), flags=cv2.INTER_LINEAR, borderValue=0)
+    label = np.where(label >= 100, 255, 0).astype(np.uint8)
+    img = rgb.astype(np.float32)
+    img = img * rng.uniform(0.6, 1.4) + rng.uniform(-30, 30)
+    mean = img.mean(axis=(0, 1), keepdims=True)
+    img = (img - mean) * rng.uniform(0.7, 1.3) + mean
+    img *= rng.uniform(0.85, 1.15, size=(1, 1, 3))
+    grey = img.mean(axis=2, keepdims=True)
+    img = grey + (img - grey) * rng.uniform(0.6, 1.4)
+    if rng.random() < 0.35:  # a cast shadow: a dark half-plane or band
+        yy, xx = np.mgrid[0:s, 0:s].astype(np.float32)
+        theta = rng.uniform(0, np.pi)
+        d = (xx - s / 2) * np.cos(theta) + (yy - s / 2) * np.sin(theta)
+        c, w = rng.uniform(-s / 2, s / 2), rng.uniform(0.1 * s, s)
+        band = (np.abs(d - c) < w / 2).astype(np.float32)
+        band = cv2.GaussianBlur(band, (0, 0), rng.uniform(1, 6))
+        img *= 1 - rng.uniform(0.3, 0.65) * band[..., None]
+    if rng.random() < 0.25:
+        img = cv2.GaussianBlur(img, (0, 0), rng.uniform(0.5, 1.5))
+    if rng.random() < 0.3:
+        img += rng.normal(0, rng.uniform(2, 10), size=img.shape).astype(np.float32)
+    return np.clip(img, 0, 255).astype(np.uint8), label
+
+
+def _batches(n: int, draws: int, batch: int, rng: np.random.Generator, weights: np.ndarray) -> list[np.ndarray]:
+    """One epoch: ``draws`` samples of the n frames, drawn with the folders' shares."""
+    order = rng.choice(n, size=draws, replace=True, p=weights / weights.sum())
+    return [order[i : i + batch] for i in range(0, draws - batch + 1, batch)]
+
+
+def train(cfg: TrainConfig) -> dict:
+    import torch
+    from torch.nn import functional as F
+
+    from navigator.perception.segment import export_onnx, to_tensor
+    from navigator.perception.unet import RowUNet, count_parameters
+
+    torch.manual_seed(cfg.seed)
+    random.seed(cfg.seed)
+    rng = np.random.default_rng(cfg.seed)
+    torch.set_num_threads(cfg.threads)
+    torch.use_deterministic_algorithms(True, warn_only=True)
+
+    t_start = time.time()
+    parts, weights = [], []
+    for i, folder in enumerate(cfg.data):
+        x, y = load_split(folder, cfg.limit)
+        w = cfg.extra_weight[i] if i < len(cfg.extra_weight) else 1.0
+        parts.append((x, y))
+        weights.append(np.full(len(x), w / max(1, len(x)), dtype=np.float64))  # w = the folder's share of draws
+        print(f"loaded {len(x)} frames from {folder} (sampling weight {w})", file=sys.stderr)
+    images = np.concatenate([p[0] for p in parts])
+    labels = np.concatenate([p[1] for p in parts])
+    sample_w = np.concatenate(weights)
+    val = load_split(cfg.val, cfg.limit) if cfg.val else None
+
+    model = RowUNet(cfg.widths)
+    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=1e-4)
+    draws = len(parts[0][0])  # an epoch is as many draws as the first folder has frames
+    steps_per_epoch = draws // cfg.batch_size
+    total = cfg.epochs * steps_per_epoch
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=cfg.lr, total_steps=total, pct_start=0.1)
+    pos_weight = torch.tensor(4.0)
+
+    def loss_fn(logits: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        bce = F.binary_cross_entropy_with_logits(logits, target, pos_weight=pos_weight)
+        p = torch.sigmoid(logits)
+        inter = (p * target).sum(dim=(1, 2, 3))
+        dice = 1 - (2 * inter + 1) / (p.sum(dim=(1, 2, 3)) + target.sum(dim=(1, 2, 3)) + 1)
+        return bce + dice.mean()
+
+    history = []
+    from tqdm import tqdm
+
+    for epoch in range(cfg.epochs):
+        model.train()
+        losses = []
+        bar = tqdm(
+            _batches(len(images), draws, cfg.batch_size, rng, sample_w),
+            desc=f"epoch {epoch + 1}/{cfg.epochs}",
+            file=sys.stderr,
+            leave=False,
+        )
+        for idx in bar:
+            xs, ts = [], []
+            for i in idx:
+                a, b = augment(images[i], labels[i], rng)
+                xs.append(a)
+                ts.append(label_to_target(b))
+            x = to_tensor(np.stack(xs))
+            t = torch.from_numpy(np.stack(ts))[:, None]
+            loss = loss_fn(model(x), t)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            sched.step()
+            losses.append(loss.item())
+            bar.set_postfix(loss=f"{np.mean(losses[-20:]):.3f}")
+        record = {"epoch": epoch + 1, "train_loss": float(np.mean(losses)), "elapsed_s": round(time.time() - t_start, 1)}
+        if val is not None and ((epoch + 1) % 5 == 0 or epoch + 1 == cfg.epochs):
+            record.update(evaluate_loss(model, val, loss_fn))
+        history.append(record)
+        print(json.dumps(record), file=sys.stderr)
+
+    cfg.out.mkdir(parents=True, exist_ok=True)
+    model.eval()
+    torch.save({"widths": list(cfg.widths), "state_dict": model.state_dict()}, cfg.out / "rownet.pt")
+    export_onnx(model, cfg.out / "rownet.onnx")
+    summary = {
+        "config": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items()},
+        "parameters": count_parameters(model),
+        "train_frames": int(len(images)),
+        "minutes": round((time.time() - t_start) / 60, 1),
+        "history": history,
+        "torch": torch.__version__,
+    }
+    summary["config"]["data"] = [str(d) for d in cfg.data]
+    (cfg.out / "training.json").write_text(json.dumps(summary, indent=1))
+    return summary
+
+
+def evaluate_loss(model, val: tuple[np.ndarray, np.ndarray], loss_fn) -> dict:
+    import torch
+
+    from navigator.perception.segment import to_tensor
+
+    model.eval()
+    losses, inter, union = [], 0.0, 0.0
+    with torch.inference_mode():
+        for i in range(0, len(val[0]), 32):
+            x = to_tensor(val[0][i : i + 32])
+            t = torch.from_numpy(np.stack([label_to_target(lab) for lab in val[1][i : i + 32]]))[:, None]
+            logits = model(x)
+            losses.append(loss_fn(logits, t).item())
+            pred = (logits > 0).float()
+            inter += float((pred * t).sum())
+            union += float(((pred + t) > 0).float().sum())
+    return {"val_loss": float(np.mean(losses)), "val_iou": inter / max(union, 1.0)}
+
+
+def lr_curve(epochs: int) -> list[float]:  # pragma: no cover - documentation helper
+    return [0.5 * (1 + math.cos(math.pi * e / epochs)) for e in range(epochs)]

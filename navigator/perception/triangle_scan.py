@@ -1,0 +1,210 @@
+"""Triangle Scan Method (TSM): the central crop row of a skeleton mask.
+
+1. Anchor scan: column sums of a top band of height h = s*H over a column range give the
+   anchor A (where the central row meets the top). If its support is too weak (end of row,
+   gap) the band moves down by h, at most twice.
+2. Line scan: from A to every candidate P on the bottom edge between B and C, the pixel
+   sum along AP; the best P is P_r. A coarse pass (about 128 candidates x 128 samples)
+   is refined at half-pixel steps, and both peaks are interpolated to sub-pixel.
+
+Outputs are in the mask's own pixels; the row line is extended to the top (y=0) and
+bottom (y=H-1) edges, so ``bottom_x`` can lie outside [0, W) for a steep row.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import cv2
+import numpy as np
+
+from navigator.perception.linescan import line_sums, peak_centre, prepare_mask
+
+
+@dataclass(frozen=True)
+class TsmConfig:
+    band_fraction: float = 0.2  # s: anchor band height h = s*H
+    column_range: tuple[float, float] = (0.1, 0.9)  # anchor search columns, fractions of W
+    min_support: float = 0.15  # anchor support (fraction of band rows covered) to accept
+    max_band_shifts: int = 2
+    bottom_range: float = 1.0  # B, C = x_A -/+ bottom_range * W
+    line_width: float = 1 / 85  # expected skeleton width, fraction of W (6 px at 512)
+    min_line_fill: float = 0.15  # mean mask value along A-P_r below which no row is reported
+    anchor_candidates: int = 1  # strongest anchor peaks whose line scans compete
+    coarse_candidates: int = 160  # bottom points in the coarse pass (over B..C)
+    coarse_samples: int = 96  # samples per line in the coarse pass
+    skip_band: bool = False  # line sums start below the anchor band, where rows no longer converge
+
+
+@dataclass(frozen=True)
+class RowLine:
+    """The central crop row: A=(anchor_x, anchor_y), P_r=(bottom_x, H-1) in mask pixels."""
+
+    found: bool
+    top_x: float = math.nan
+    bottom_x: float = math.nan
+    anchor_x: float = math.nan
+    anchor_y: float = math.nan
+    width: int = 0
+    height: int = 0
+    support: float = 0.0  # anchor support in the accepted band
+    fill: float = 0.0  # mean mask value along the row line
+    band: int = 0  # how many times the anchor band moved down
+
+    @property
+    def angle_rad(self) -> float:
+        """Signed angle error: positive when the row leans right towards the bottom."""
+        return math.atan2(self.bottom_x - self.top_x, self.height) if self.found else math.nan
+
+    @property
+    def angle_deg(self) -> float:
+        return math.degrees(self.angle_rad)
+
+    @property
+    def offset_px(self) -> float:
+        """Signed displacement of P_r from the image midline (Delta L_x2)."""
+        return self.bottom_x - self.width / 2 if self.found else math.nan
+
+    def x_at(self, y: float) -> float:
+        return self.top_x + (self.bottom_x - self.top_x) * y / (self.height - 1)
+
+    def scaled(self, sx: float, sy: float, width: int, height: int) -> RowLine:
+        """The same line in the pixels of an image scaled by (sx, sy) to width x height."""
+        if not self.found:
+            return RowLine(False, width=width, height=height, support=self.support, fill=self.fill)
+        top_old = self.x_at(0.5 / sy - 0.5)
+        bottom_old = self.x_at((height - 0.5) / sy - 0.5)
+        return replace(
+            self,
+            top_x=(top_old + 0.5) * sx - 0.5,
+            bottom_x=(bottom_old + 0.5) * sx - 0.5,
+            anchor_x=(self.anchor_x + 0.5) * sx - 0.5,
+            anchor_y=(self.anchor_y + 0.5) * sy - 0.5,
+            width=width,
+            height=height,
+        )
+
+
+def _box(profile: np.ndarray, k: int) -> np.ndarray:
+    """Moving sum of width k (zero outside)."""
+    k = max(1, int(k))
+    return cv2.blur(profile.reshape(1, -1).astype(np.float32), (k, 1), borderType=cv2.BORDER_CONSTANT).ravel() * k
+
+
+def anchor_candidates(
+    mask: np.ndarray, cfg: TsmConfig = TsmConfig(), scale: float = 1.0, k: int = 1
+) -> tuple[list[tuple[float, float]], float, int]:
+    """Up to k anchor candidates [(x_A, support)], strongest first, with the band's y_A and
+    index; an empty list when no band (after the allowed shifts) has enough support.
+
+    Support is the fraction of the band's rows in which a ``1.5 * line_width`` wide strip
+    around the column holds the mask (max, not sum): a vertical row scores 1 whatever its
+    drawn thickness, a slanted one only the few rows it stays inside the strip."""
+    H, W = mask.shape
+    h = max(1, int(round(cfg.band_fraction * H)))
+    lw = max(1.0, cfg.line_width * W)
+    c0, c1 = int(cfg.column_range[0] * W), int(math.ceil(cfg.column_range[1] * W))
+    if c1 <= c0:
+        return [], 0.0, 0
+    bias = 1.0 - 0.05 * np.abs(np.arange(c0, c1) - W / 2) / W  # breaks ties towards the centre
+    for band in range(cfg.max_band_shifts + 1):
+        y0 = band * h
+        if y0 + h > H:
+            break
+        strip = cv2.dilate(mask[y0 : y0 + h], np.ones((1, int(round(lw * 1.5)) | 1), np.uint8))
+        support = strip.mean(axis=0, dtype=np.float32) * scale
+        window = support[c0:c1]
+        score = window * bias
+        peak = cv2.dilate(score.reshape(1, -1), np.ones((1, 2 * int(lw) + 1), np.uint8)).ravel()
+        idx = np.flatnonzero((score >= peak) & (window >= cfg.min_support))
+        if idx.size:
+            idx = idx[np.argsort(-score[idx])][:k]
+            # locate each peak by the column sums (sub-pixel), choose it by the coverage
+            sums = _box(mask[y0 : y0 + h].sum(axis=0, dtype=np.float32), max(1, int(lw)))
+            r = max(1, int(lw))
+            cands = []
+            for i in idx:
+                j = int(c0 + i)
+                lo_j, hi_j = max(0, j - r), min(W, j + r + 1)
+                seg = sums[lo_j:hi_j]
+                cands.append((float(lo_j + peak_centre(seg, int(np.argmax(seg)))), float(window[i])))
+            return cands, y0 + (h - 1) / 2, band
+    return [], 0.0, 0
+
+
+def anchor_scan(mask: np.ndarray, cfg: TsmConfig = TsmConfig(), scale: float = 1.0) -> tuple[float, float, float, int] | None:
+    """(x_A, y_A, support, band index) of the strongest anchor, or None."""
+    cands, y, band = anchor_candidates(mask, cfg, scale, k=1)
+    return (cands[0][0], y, cands[0][1], band) if cands else None
+
+
+def bottom_scan(
+    mask: np.ndarray, ax: float, ay: float, xs: np.ndarray, samples: int, scale: float = 1.0, y_from: float | None = None
+) -> tuple[float, float]:
+    """Best bottom point among candidates xs (evenly spaced) for lines from (ax, ay): (x, sum).
+
+    Sums start at ``y_from`` (default ay): below the anchor band, where neighbouring rows
+    no longer converge on A, only the central row runs along the line."""
+    H = mask.shape[0]
+    ends = np.stack([xs, np.full_like(xs, H - 1)], axis=1)
+    y_from = ay if y_from is None else min(y_from, H - 2)
+    t = (y_from - ay) / max(1e-6, H - 1 - ay)
+    starts = np.stack([ax + (xs - ax) * t, np.full_like(xs, y_from)], axis=1)
+    sums = line_sums(mask, starts, ends, samples=samples, scale=scale)
+    i = int(np.argmax(sums))
+    step = float(xs[1] - xs[0]) if len(xs) > 1 else 0.0
+    return float(xs[0] + peak_centre(sums, i) * step), float(sums[i])
+
+
+def triangle_scan(mask: np.ndarray, cfg: TsmConfig = TsmConfig()) -> RowLine:
+    """Central crop row of a skeleton mask (bool, uint8 or float in [0,1]); never raises on content."""
+    m, scale = prepare_mask(mask)
+    H, W = m.shape
+    if H < 4 or W < 4:
+        return RowLine(False, width=W, height=H)
+    cands, ay, band = anchor_candidates(m, cfg, scale, cfg.anchor_candidates)
+    if not cands:
+        return RowLine(False, width=W, height=H)
+    y_from = ay + cfg.band_fraction * H / 2 if cfg.skip_band else ay
+    n_rows = int(H - 1 - ay) + 1
+    best = None
+    for ax, support in cands:  # the central row is the strongest line from any strong anchor
+        coarse = np.linspace(ax - cfg.bottom_range * W, ax + cfg.bottom_range * W, cfg.coarse_candidates, dtype=np.float32)
+        bx, total = bottom_scan(m, ax, ay, coarse, min(cfg.coarse_samples, n_rows), scale, y_from)
+        if best is None or total > best[3]:
+            best = (ax, support, bx, total, float(coarse[1] - coarse[0]))
+    ax, support, bx, _, step = best
+    if step > 0.5:
+        fine = np.arange(bx - 1.5 * step, bx + 1.5 * step + 0.25, 0.5, dtype=np.float32)
+        bx, _ = bottom_scan(m, ax, ay, fine, min(2 * cfg.coarse_samples, n_rows), scale, y_from)
+    length = max(1.0, math.hypot(bx - ax, H - 1 - ay))
+    fill = float(line_sums(m, np.array([ax, ay]), np.array([bx, H - 1.0]), scale=scale)[0]) / length
+    if fill < cfg.min_line_fill:
+        return RowLine(False, width=W, height=H, support=support, fill=fill)
+    top_x = ax + (bx - ax) * (0 - ay) / (H - 1 - ay) if H - 1 > ay else ax
+    return RowLine(True, float(top_x), float(bx), float(ax), float(ay), W, H, support, fill, band)
+
+
+class ComplementaryFilter:
+    """Exponential smoothing of the row line across video frames (strength 0.95 keeps 95 %
+    of the previous estimate), so one bad frame cannot jerk the steering."""
+
+    def __init__(self, strength: float = 0.95) -> None:
+        if not 0.0 <= strength < 1.0:
+            raise ValueError("filter strength must be in [0, 1)")
+        self.strength = strength
+        self._state: tuple[float, float] | None = None
+
+    def reset(self) -> None:
+        self._state = None
+
+    def __call__(self, line: RowLine) -> RowLine:
+        if not line.found:
+            return line
+        if self._state is None:
+            self._state = (line.top_x, line.bottom_x)
+        else:
+            a = self.strength
+            self._state = (a * self._state[0] + (1 - a) * line.top_x, a * self._state[1] + (1 - a) * line.bottom_x)
+        return replace(line, top_x=self._state[0], bottom_x=self._state[1])

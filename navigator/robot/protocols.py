@@ -1,0 +1,86 @@
+"""Robot-facing interfaces: small typed protocols with a simulated twin now and a real-robot
+bridge later. Perception and behaviours see only these, never which robot is behind them."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from navigator.geometry import CameraIntrinsics
+
+
+@dataclass(frozen=True)
+class Pose2D:
+    x: float
+    y: float
+    yaw: float  # radians, counter-clockwise from +x
+
+    def compose(self, dx: float, dy: float, dyaw: float = 0.0) -> Pose2D:
+        """This pose moved by (dx, dy) in its own frame and turned by dyaw."""
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        return Pose2D(self.x + c * dx - s * dy, self.y + s * dx + c * dy, wrap_angle(self.yaw + dyaw))
+
+    def distance_to(self, other: Pose2D) -> float:
+        return math.hypot(other.x - self.x, other.y - self.y)
+
+
+def wrap_angle(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+@dataclass(frozen=True)
+class CameraFrame:
+    """One RGB-D frame. ``depth`` is metres along the optical axis (NaN = no return)."""
+
+    index: int
+    stamp: float  # seconds on the robot's clock
+    rgb: np.ndarray  # (H,W,3) uint8
+    depth: np.ndarray | None
+    intrinsics: CameraIntrinsics
+
+
+@dataclass(frozen=True)
+class OdometryReading:
+    stamp: float
+    pose: Pose2D  # integrated wheel odometry in the odometry frame (drifts)
+    linear: float  # m/s measured by the wheels
+    angular: float  # rad/s
+    imu_yaw: float | None = None  # heading from an IMU, where fitted
+
+
+@dataclass(frozen=True)
+class VelocityCommand:
+    linear: float  # m/s, forward positive
+    angular: float  # rad/s, counter-clockwise (left) positive
+
+    @staticmethod
+    def stop() -> VelocityCommand:
+        return VelocityCommand(0.0, 0.0)
+
+
+@runtime_checkable
+class Clock(Protocol):
+    def now(self) -> float: ...
+
+
+@runtime_checkable
+class Camera(Protocol):
+    @property
+    def intrinsics(self) -> CameraIntrinsics: ...
+
+    def capture(self) -> CameraFrame: ...
+
+
+@runtime_checkable
+class Odometry(Protocol):
+    def read(self) -> OdometryReading: ...
+
+
+@runtime_checkable
+class Drive(Protocol):
+    def send(self, command: VelocityCommand) -> None: ...
+
+    def stop(self) -> None: ...

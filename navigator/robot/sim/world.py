@@ -1,0 +1,123 @@
+"""The simulated robot in its field: one object stepping physics on a simulated clock, and
+the camera / odometry / drive twins that perception and behaviours talk to."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from navigator.clock import SimClock
+from navigator.geometry import CameraIntrinsics
+from navigator.robot.protocols import CameraFrame, OdometryReading, Pose2D, VelocityCommand
+from navigator.robot.sim.field import Field, FieldConfig, generate_field
+from navigator.robot.sim.kinematics import RobotConfig, SkidSteerRobot, SlipConfig
+from navigator.robot.sim.render import CameraMount, FieldRenderer, RenderedFrame, default_intrinsics
+
+
+@dataclass
+class SimWorld:
+    field: Field
+    robot: SkidSteerRobot
+    renderer: FieldRenderer
+    clock: SimClock = field(default_factory=SimClock)
+    physics_dt: float = 1 / 60
+    damaged: set[tuple[int, int]] = field(default_factory=set)
+    frame_index: int = 0
+    last_render: RenderedFrame | None = None
+
+    @classmethod
+    def create(
+        cls,
+        config: FieldConfig,
+        seed: int = 0,
+        start: Pose2D | None = None,
+        intrinsics: CameraIntrinsics | None = None,
+        mount: CameraMount | None = None,
+        robot: RobotConfig | None = None,
+        slip: SlipConfig | None = None,
+    ) -> SimWorld:
+        f = generate_field(config, seed)
+        if slip is None:
+            u = config.uneven_headland
+            slip = SlipConfig(turn_drift=0.05 * u.strength if u.enabled else 0.0)
+        pose = start or start_pose(f)
+        bot = SkidSteerRobot(pose=pose, config=robot or RobotConfig(), slip=slip, seed=seed)
+        return cls(f, bot, FieldRenderer(f, intrinsics or default_intrinsics(), mount))
+
+    # -- physics -------------------------------------------------------------------------
+    def step(self, dt: float) -> None:
+        """Advance the world by dt seconds in physics sub-steps."""
+        n = max(1, int(np.ceil(dt / self.physics_dt - 1e-9)))
+        h = dt / n
+        u = self.field.config.uneven_headland
+        for _ in range(n):
+            on_headland = self.field.in_headland(self.robot.pose.x)
+            self.robot.step(h, on_headland, u.strength if u.enabled else 0.0)
+            self._count_damage()
+            self.clock.advance(h)
+
+    def _count_damage(self) -> None:
+        f, c = self.field, self.robot.config
+        wheels = self.robot.wheel_positions()
+        i = f.nearest_row(wheels[:, 0], wheels[:, 1])
+        j0 = np.rint(wheels[:, 0] / f.config.seed_spacing).astype(int)
+        slots = f.plant_x.shape[1]
+        reach = c.wheel_width / 2 + 0.015
+        for w in range(len(wheels)):
+            for dj in (-1, 0, 1):
+                j = j0[w] + dj
+                if not (0 <= j < slots) or not f.present[i[w], j]:
+                    continue
+                px = f.plant_x[i[w], j]
+                py = f.row_y(i[w], px) + f.plant_dy[i[w], j]
+                if np.hypot(wheels[w, 0] - px, wheels[w, 1] - py) < reach:
+                    self.damaged.add((int(i[w]), int(j)))
+
+    # -- sensing -------------------------------------------------------------------------
+    def render(self) -> RenderedFrame:
+        self.last_render = self.renderer.render(self.robot.pose, self.frame_index)
+        self.frame_index += 1
+        return self.last_render
+
+    def ground_truth_row(self) -> tuple[float | None, float | None, float | None]:
+        return self.renderer.ground_truth(self.robot.pose)
+
+
+def start_pose(f: Field, row: int = 0, x: float = -0.3, heading: float = 0.0, lateral: float = 0.0) -> Pose2D:
+    """A pose on row ``row``'s centre line at ``x`` (default: just before the row starts)."""
+    return Pose2D(x, float(f.row_y(row, max(0.0, x))) + lateral, heading)
+
+
+class SimCamera:
+    def __init__(self, world: SimWorld) -> None:
+        self.world = world
+
+    @property
+    def intrinsics(self) -> CameraIntrinsics:
+        return self.world.renderer.k
+
+    def capture(self) -> CameraFrame:
+        idx = self.world.frame_index
+        r = self.world.render()
+        return CameraFrame(idx, self.world.clock.now(), r.rgb, r.depth, self.intrinsics)
+
+
+class SimOdometry:
+    def __init__(self, world: SimWorld) -> None:
+        self.world = world
+
+    def read(self) -> OdometryReading:
+        b = self.world.robot
+        return OdometryReading(self.world.clock.now(), b.odom_pose, b.meas_linear, b.meas_angular, b.imu_yaw())
+
+
+class SimDrive:
+    def __init__(self, world: SimWorld) -> None:
+        self.world = world
+
+    def send(self, command: VelocityCommand) -> None:
+        self.world.robot.set_command(command)
+
+    def stop(self) -> None:
+        self.world.robot.set_command(VelocityCommand.stop())

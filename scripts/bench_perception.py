@@ -1,0 +1,111 @@
+#!/usr/bin/env python
+"""Accuracy and speed of the perception stack on real CRDLD frames the model never saw.
+
+    python scripts/bench_perception.py [--split test] [--weights PATH] [--json OUT]
+
+Accuracy: the detected central row against the labelled one (navigator.evaluate.labels),
+at 512 px width: within 5 deg and 25 px at the bottom edge (also reported: both ends
+within 25 px). Turning direction: the label's own O_F is the reference. Speed: end-to-end
+per 512x512 frame (segmentation + scans, decoded image in memory), and TSM alone on
+512x512 label masks.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from navigator.evaluate.labels import central_labelled_row  # noqa: E402
+from navigator.paths import shared_dataset  # noqa: E402
+from navigator.perception.imageio import list_images, read_image  # noqa: E402
+from navigator.perception.orientation import turning_direction  # noqa: E402
+from navigator.perception.pipeline import Detector  # noqa: E402
+from navigator.perception.triangle_scan import triangle_scan  # noqa: E402
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--split", default="test")
+    ap.add_argument("--data", default=None)
+    ap.add_argument("--weights", default=None)
+    ap.add_argument("--json", default=None)
+    ap.add_argument("--limit", type=int, default=None)
+    args = ap.parse_args()
+    root = Path(args.data) if args.data else shared_dataset()
+    if root is None:
+        print("shared dataset not found", file=sys.stderr)
+        return 2
+    folder = root / args.split
+    det = Detector(weights=args.weights)
+    images = list_images(folder / "image")[: args.limit]
+    rows = []
+    lat = []
+    for p in images:
+        rgb = cv2.resize(read_image(p), (512, 512)) if read_image(p).shape[:2] != (512, 512) else read_image(p)
+        label = cv2.imread(str(folder / "label" / p.name), cv2.IMREAD_GRAYSCALE)
+        gt = central_labelled_row(label)
+        t0 = time.perf_counter()
+        d = det(rgb)
+        lat.append((time.perf_counter() - t0) * 1000)
+        ref_turn = turning_direction(label, triangle_scan(label)).turn
+        s = 512 / label.shape[1]
+        if gt is None:
+            continue
+        gt_top, gt_bottom = gt.top_x * s, gt.bottom_x * s
+        if d.line.found:
+            da = abs(d.line.angle_deg - gt.angle_deg)
+            db = abs(d.line.bottom_x - gt_bottom)
+            dt = abs(d.line.top_x - gt_top)
+        else:
+            da = db = dt = float("inf")
+        rows.append({"image": p.name, "da": da, "db": db, "dt": dt, "turn": d.turn.turn, "ref_turn": ref_turn})
+    da = np.array([r["da"] for r in rows])
+    db = np.array([r["db"] for r in rows])
+    dt = np.array([r["dt"] for r in rows])
+    within = (da <= 5) & (db <= 25)
+    within_both = within & (dt <= 25)
+    edge = [r for r in rows if r["ref_turn"] != "none"]
+    middle = [r for r in rows if r["ref_turn"] == "none"]
+    # TSM alone on 512x512 label masks
+    masks = [cv2.resize(cv2.imread(str(folder / "label" / p.name), cv2.IMREAD_GRAYSCALE), (512, 512)) for p in images[:50]]
+    tsm_t = []
+    for _ in range(5):
+        for m in masks:
+            t0 = time.perf_counter()
+            triangle_scan(m)
+            tsm_t.append((time.perf_counter() - t0) * 1000)
+    report = {
+        "date": time.strftime("%Y-%m-%d"),
+        "machine": f"{platform.processor() or platform.machine()}, {__import__('os').cpu_count()} cores",
+        "split": args.split,
+        "frames": len(rows),
+        "within_5deg_25px": float(within.mean()),
+        "within_5deg_25px_both_ends": float(within_both.mean()),
+        "median_angle_err_deg": float(np.median(da)),
+        "median_bottom_err_px": float(np.median(db)),
+        "edge_frames": len(edge),
+        "edge_correct": sum(r["turn"] == r["ref_turn"] for r in edge),
+        "middle_frames": len(middle),
+        "middle_false_turns": sum(r["turn"] != "none" for r in middle),
+        "detect_median_ms": float(np.median(lat)),
+        "detect_p95_ms": float(np.percentile(lat, 95)),
+        "tsm_median_ms_512": float(np.median(tsm_t)),
+        "failures": [r["image"] for r in rows if not (r["da"] <= 5 and r["db"] <= 25)],
+    }
+    print(json.dumps(report, indent=1))
+    if args.json:
+        Path(args.json).write_text(json.dumps(report, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

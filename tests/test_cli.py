@@ -1,0 +1,113 @@
+import csv
+import shutil
+import subprocess
+import sys
+
+import cv2
+import numpy as np
+import pytest
+
+from navigator.cli import main
+from navigator.perception.pipeline import CSV_COLUMNS
+from tests.synth import perspective_rows
+
+
+def _rows(path):
+    with open(path, newline="") as fh:
+        reader = csv.DictReader(fh)
+        assert reader.fieldnames == CSV_COLUMNS
+        return list(reader)
+
+
+@pytest.fixture()
+def masks(tmp_path):
+    d = tmp_path / "masks"
+    d.mkdir()
+    cv2.imwrite(str(d / "2.png"), perspective_rows(vp=(256.0, 20.0)))
+    cv2.imwrite(str(d / "10.png"), np.zeros((480, 640), np.uint8))  # no row at all
+    cv2.imwrite(str(d / "1.jpg"), cv2.resize(perspective_rows(vp=(256.0, 20.0), y_start=200), (1024, 1024)))
+    return d
+
+
+def test_tsm_folder_to_csv(masks, tmp_path):
+    out = tmp_path / "out.csv"
+    assert main(["tsm", str(masks), "--out", str(out)]) == 0
+    rows = _rows(out)
+    assert [r["image"] for r in rows] == ["1.jpg", "2.png", "10.png"]  # natural order
+    by = {r["image"]: r for r in rows}
+    r = by["2.png"]
+    top, bottom = float(r["top_x"]), float(r["bottom_x"])
+    assert bottom == pytest.approx(256, abs=2)
+    assert float(r["angle_deg"]) == pytest.approx(np.degrees(np.arctan2(bottom - top, 512)), abs=1e-3)
+    assert float(r["offset_px"]) == pytest.approx(bottom - 256, abs=1e-2)
+    assert r["turn"] == "none" and r["eor_y"] == ""
+    assert float(r["latency_ms"]) > 0
+    # results are in the input image's own pixels
+    big = by["1.jpg"]
+    assert float(big["bottom_x"]) == pytest.approx(512, abs=5)
+    assert float(big["eor_y"]) == pytest.approx(400, abs=14)
+    empty = by["10.png"]
+    assert empty["top_x"] == "" and empty["bottom_x"] == "" and empty["turn"] == "none"
+
+
+def test_bad_files_are_reported_and_the_rest_written(masks, tmp_path, capsys):
+    (masks / "garbage.png").write_bytes(b"this is not an image")
+    good = (masks / "2.png").read_bytes()
+    (masks / "truncated.png").write_bytes(good[: len(good) // 2])
+    (masks / "empty.jpg").write_bytes(b"")
+    out = tmp_path / "out.csv"
+    rc = main(["tsm", str(masks), str(tmp_path / "missing.png"), "--out", str(out)])
+    assert rc == 1
+    err = capsys.readouterr().err
+    for name in ("garbage.png", "truncated.png", "empty.jpg", "missing.png"):
+        lines = [ln for ln in err.splitlines() if name in ln]
+        assert len(lines) == 1 and lines[0].startswith("rownav: error:")
+    assert "Traceback" not in err
+    assert {r["image"] for r in _rows(out)} == {"1.jpg", "2.png", "10.png"}
+
+
+def test_sim_render_writes_frames_and_ground_truth(tmp_path):
+    out = tmp_path / "run"
+    assert main(["sim", "render", "--field", "tiny", "--seed", "3", "--frames", "3", "--out", str(out)]) == 0
+    for i in range(3):
+        assert (out / f"rgb_{i}.png").exists() and (out / f"mask_{i}.png").exists()
+        d = np.load(out / f"depth_{i}.npy")
+        assert d.dtype == np.float32 and d.shape == (480, 640)
+    with open(out / "gt.csv", newline="") as fh:
+        reader = csv.DictReader(fh)
+        assert reader.fieldnames == ["frame", "top_x", "bottom_x", "eor_y"]
+        rows = list(reader)
+    assert [r["frame"] for r in rows] == ["0", "1", "2"]
+    assert all(abs(float(r["bottom_x"]) - 319.5) < 5 for r in rows)
+    # deterministic: the same command gives the same bytes
+    again = tmp_path / "again"
+    main(["sim", "render", "--field", "tiny", "--seed", "3", "--frames", "3", "--out", str(again)])
+    assert (out / "rgb_2.png").read_bytes() == (again / "rgb_2.png").read_bytes()
+    np.testing.assert_array_equal(np.load(out / "depth_1.npy"), np.load(again / "depth_1.npy"))
+
+
+def test_sim_dataset_layout(tmp_path):
+    out = tmp_path / "ds"
+    assert main(["sim", "dataset", "--n", "3", "--out", str(out)]) == 0
+    for sub, ext, shape in (("image", "jpg", (512, 512, 3)), ("depth", "png", (512, 512)), ("label", "png", (256, 256))):
+        files = sorted((out / sub).glob(f"*.{ext}"))
+        assert len(files) == 3
+        img = cv2.imread(str(files[0]), cv2.IMREAD_UNCHANGED)
+        assert img.shape == shape
+
+
+def test_user_mistakes_are_one_line_errors(tmp_path, capsys):
+    assert main(["sim", "render", "--field", "nowhere", "--frames", "1", "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert "unknown field preset" in err and "Traceback" not in err
+    assert main(["sim", "render", "--frames", "0", "--out", str(tmp_path / "x")]) == 2
+    assert main(["tsm", str(tmp_path / "empty_dir_missing"), "--out", str(tmp_path / "o.csv")]) == 1
+
+
+def test_entry_point_is_installed():
+    exe = shutil.which("rownav")
+    cmd = [exe] if exe else [sys.executable, "-m", "navigator.cli"]
+    res = subprocess.run(cmd + ["--help"], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0
+    for sub in ("detect", "tsm", "train", "sim"):
+        assert sub in res.stdout

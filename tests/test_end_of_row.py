@@ -1,0 +1,36 @@
+import numpy as np
+import pytest
+
+from navigator.perception.end_of_row import end_of_row
+from navigator.perception.triangle_scan import triangle_scan
+from tests.synth import perspective_rows
+
+
+def test_rows_ending_on_a_headland():
+    m = perspective_rows(y_start=200)
+    r = triangle_scan(m)
+    e = end_of_row(m, r)
+    assert e.found
+    assert e.y == pytest.approx(200, abs=6)
+
+
+def test_rows_running_to_the_top_have_no_end():
+    m = perspective_rows()
+    assert not end_of_row(m, triangle_scan(m)).found
+
+
+def test_a_gap_in_the_central_row_is_not_an_end():
+    m = perspective_rows(ends={1: 250})  # only the central row stops; its neighbours go on
+    r = triangle_scan(m)
+    assert r.found
+    assert not end_of_row(m, r).found
+
+
+def test_end_near_the_horizon_is_not_reported():
+    m = perspective_rows(y_start=40)
+    assert not end_of_row(m, triangle_scan(m)).found
+
+
+def test_no_row_no_end():
+    m = np.zeros((512, 512), np.uint8)
+    assert not end_of_row(m, triangle_scan(m)).found

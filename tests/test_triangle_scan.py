@@ -1,0 +1,112 @@
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from navigator.perception.triangle_scan import ComplementaryFilter, RowLine, TsmConfig, triangle_scan
+from tests.synth import perspective_rows, x_on_line
+
+
+def test_vertical_row_in_the_middle():
+    m = np.zeros((512, 512), np.uint8)
+    cv2.line(m, (256, 0), (256, 511), 255, 6)
+    r = triangle_scan(m)
+    assert r.found
+    assert r.top_x == pytest.approx(256, abs=1.0)
+    assert r.bottom_x == pytest.approx(256, abs=1.0)
+    assert abs(r.angle_deg) < 0.2
+    assert r.offset_px == pytest.approx(0, abs=1.0)
+
+
+def test_slanted_row_angle_and_offset_signs():
+    m = np.zeros((512, 512), np.uint8)
+    cv2.line(m, (200, 0), (300, 511), 255, 6)
+    r = triangle_scan(m)
+    assert r.top_x == pytest.approx(200, abs=1.5)
+    assert r.bottom_x == pytest.approx(300, abs=1.5)
+    assert r.angle_deg == pytest.approx(math.degrees(math.atan2(100, 512)), abs=0.3)
+    assert r.offset_px == pytest.approx(300 - 256, abs=1.5)
+    mirrored = triangle_scan(m[:, ::-1])
+    assert mirrored.angle_deg == pytest.approx(-r.angle_deg, abs=0.3)
+
+
+def test_central_row_among_converging_rows():
+    vp = (256.0, -150.0)
+    m = perspective_rows(vp=vp, bottoms=(-200.0, 60.0, 300.0, 540.0, 800.0))
+    r = triangle_scan(m)
+    assert r.found
+    assert r.bottom_x == pytest.approx(300, abs=3)
+    assert r.top_x == pytest.approx(x_on_line(vp, 300, 0), abs=3)
+
+
+def test_row_leaving_through_the_side_edge_extends_beyond_the_image():
+    m = np.zeros((512, 512), np.uint8)
+    cv2.line(m, (256, 0), (511, 400), 255, 6)  # exits the right edge at y=400
+    r = triangle_scan(m)
+    assert r.found
+    expected_bottom = 256 + 255 * 511 / 400
+    assert r.bottom_x > 512
+    assert r.bottom_x == pytest.approx(expected_bottom, rel=0.03)
+
+
+def test_empty_mask_finds_no_row():
+    r = triangle_scan(np.zeros((480, 640), np.uint8))
+    assert not r.found
+    assert math.isnan(r.top_x) and math.isnan(r.angle_deg)
+
+
+def test_noise_only_mask_finds_no_row():
+    rng = np.random.default_rng(0)
+    m = (rng.random((512, 512)) < 0.02).astype(np.uint8) * 255
+    assert not triangle_scan(m).found
+
+
+def test_no_anchor_in_first_band_moves_the_band_down():
+    m = np.zeros((512, 512), np.uint8)
+    cv2.line(m, (256, 150), (256, 511), 255, 6)  # nothing in the top band (h = 102)
+    r = triangle_scan(m)
+    assert r.found and r.band == 1
+    assert r.bottom_x == pytest.approx(256, abs=1.0)
+
+
+def test_band_moves_at_most_twice():
+    m = np.zeros((512, 512), np.uint8)
+    cv2.line(m, (256, 330), (256, 511), 255, 6)  # only in the fourth band
+    assert not triangle_scan(m).found
+    assert triangle_scan(m, TsmConfig(max_band_shifts=3)).found
+
+
+def test_column_range_limits_the_anchor():
+    m = np.zeros((512, 512), np.uint8)
+    cv2.line(m, (30, 0), (30, 511), 255, 6)
+    assert not triangle_scan(m).found  # outside the default 10-90 % range
+    assert triangle_scan(m, TsmConfig(column_range=(0.0, 1.0))).found
+
+
+def test_float_bool_and_uint8_masks_agree():
+    m = perspective_rows()
+    a = triangle_scan(m)
+    b = triangle_scan(m.astype(np.float32) / 255)
+    c = triangle_scan(m > 127)
+    assert a.bottom_x == pytest.approx(b.bottom_x, abs=1.0)
+    assert a.bottom_x == pytest.approx(c.bottom_x, abs=1.5)
+
+
+def test_any_resolution():
+    m = perspective_rows(size=512)
+    small = cv2.resize(m, (128, 128), interpolation=cv2.INTER_AREA)
+    r = triangle_scan(small).scaled(4, 4, 512, 512)
+    assert r.bottom_x == pytest.approx(256, abs=4)
+
+
+def test_complementary_filter_smooths_and_skips_missing_rows():
+    f = ComplementaryFilter(0.95)
+    a = RowLine(True, 100.0, 100.0, 100.0, 10.0, 512, 512)
+    b = RowLine(True, 200.0, 200.0, 200.0, 10.0, 512, 512)
+    assert f(a).top_x == 100.0
+    out = f(b)
+    assert out.top_x == pytest.approx(0.95 * 100 + 0.05 * 200)
+    assert not f(RowLine(False, width=512, height=512)).found
+    with pytest.raises(ValueError):
+        ComplementaryFilter(1.0)
