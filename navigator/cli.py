@@ -38,6 +38,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
         threads=args.threads,
         limit=args.limit,
         extra_weight=args.weight or [],
+        full_res=not args.half_res_head,
     )
     summary = train(cfg)
     print(f"trained {summary['parameters']} parameters on {summary['train_frames']} frames in {summary['minutes']} min -> {cfg.out}")
@@ -128,6 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--lr", type=float, default=3e-3)
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--threads", type=int, default=2)
+    t.add_argument("--half-res-head", action="store_true", help="predict at half the input resolution (faster, coarser)")
     t.add_argument("--limit", type=int, default=None, help="use only the first N frames of each folder (smoke runs)")
     t.set_defaults(func=_cmd_train)
     return p

@@ -84,7 +84,7 @@ def detect_accuracy(preset: str, frames: int, seed: int, detector) -> dict:
             d = detector(r.rgb)
             lat.append((time.perf_counter() - t0) * 1000)
             n += 1
-            if eor is None:  # turning direction is judged in the row, not at its end
+            if eor is None or eor < 0.4 * r.rgb.shape[0]:  # judged in the row, not at its end
                 key = "middle" if want == "none" else "edge"
                 turns[key][1] += 1
                 turns[key][0] += (d.turn.turn != "none") if want == "none" else (d.turn.turn == want)
@@ -107,6 +107,35 @@ def detect_accuracy(preset: str, frames: int, seed: int, detector) -> dict:
     }
 
 
+def render_run_accuracy(preset: str, frames: int, seed: int, detector, fps: float = 5.0) -> dict:
+    """The frames of `rownav sim render` (first row, straight at 0.3 m/s), here at 5 fps."""
+    import csv
+    import tempfile
+
+    from navigator.perception.imageio import read_image
+    from navigator.robot.sim.commands import render_run
+
+    with tempfile.TemporaryDirectory() as d:
+        render_run(preset, seed, frames, Path(d), fps=fps)
+        gt = list(csv.DictReader(open(Path(d) / "gt.csv")))
+        n = ok = 0
+        errs = []
+        for row in gt:
+            if not row["top_x"]:
+                continue
+            img = read_image(Path(d) / f"rgb_{row['frame']}.png")
+            det = detector(img)
+            n += 1
+            top, bottom = float(row["top_x"]), float(row["bottom_x"])
+            if not det.line.found:
+                errs.append(math.inf)
+                continue
+            da = abs(det.line.angle_deg - math.degrees(math.atan2(bottom - top, img.shape[0])))
+            errs.append(da)
+            ok += da <= 5 and abs(det.line.bottom_x - bottom) * 512 / img.shape[1] <= 25
+    return {"frames": n, "within_5deg_25px": ok / max(1, n), "median_angle_err_deg": float(np.median(errs)) if errs else math.nan}
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--frames", type=int, default=200)
@@ -127,6 +156,7 @@ def main() -> int:
         from navigator.perception.pipeline import Detector
 
         det = Detector()
+        report["sim_render_frames"] = {p: render_run_accuracy(p, 30, 1, det) for p in ("paper-sugar-beet", "weedy", "gappy", "curved")}
         report["detect_on_sim"] = {
             p: detect_accuracy(p, args.detect_frames, s, det)
             for p, s in (("paper-sugar-beet", 1), ("weedy", 2), ("gappy", 3), ("curved", 4))

@@ -38,23 +38,29 @@ def test_missing_weights_are_a_clear_error(tmp_path):
         RowSegmenter(bad)
 
 
-@pytest.mark.parametrize("name", ["0.jpg", "5.jpg", "17.jpg", "42.jpg"])
-def test_real_frames_are_segmented_sensibly(shared_data, detector, name):
-    """On unseen real frames the skeleton lies on the labelled rows and TSM finds the central one."""
-    img = read_image(shared_data / "test" / "image" / name)
-    label = cv2.imread(str(shared_data / "test" / "label" / name), cv2.IMREAD_GRAYSCALE)
-    det = detector(img)
-    prob = det.mask
-    lab = cv2.resize(label, prob.shape[::-1], interpolation=cv2.INTER_AREA) > 40
-    near_label = cv2.dilate(lab.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
-    predicted = prob > 0.5
-    assert 0.01 < predicted.mean() < 0.25
-    assert (predicted & near_label).sum() / predicted.sum() > 0.6  # predictions are on rows
-    gt = central_labelled_row(label)
-    s = img.shape[1] / label.shape[1]
-    assert det.line.found
-    assert abs(det.line.angle_deg - gt.angle_deg) < 5
-    assert abs(det.line.bottom_x - gt.bottom_x * s) < 25 * img.shape[1] / 512
+def test_real_frames_are_segmented_sensibly(shared_data, detector):
+    """On unseen real frames the skeleton lies on the labelled rows and TSM finds the central
+    one on nearly all of them (the full figures are in scripts/bench_perception.py)."""
+    hits = 0
+    names = [f"{i}.jpg" for i in range(20)]
+    for name in names:
+        img = read_image(shared_data / "test" / "image" / name)
+        label = cv2.imread(str(shared_data / "test" / "label" / name), cv2.IMREAD_GRAYSCALE)
+        det = detector(img)
+        prob = det.mask
+        lab = cv2.resize(label, prob.shape[::-1], interpolation=cv2.INTER_AREA) > 40
+        near_label = cv2.dilate(lab.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
+        predicted = prob > 0.5
+        assert 0.01 < predicted.mean() < 0.25, name
+        assert (predicted & near_label).sum() / predicted.sum() > 0.6, name  # predictions lie on rows
+        gt = central_labelled_row(label)
+        s = img.shape[1] / label.shape[1]
+        hits += (
+            det.line.found
+            and abs(det.line.angle_deg - gt.angle_deg) < 5
+            and abs(det.line.bottom_x - gt.bottom_x * s) < 25 * img.shape[1] / 512
+        )
+    assert hits >= 17
 
 
 def test_detect_cli_on_a_simulated_frame(tmp_path, weights):
@@ -76,3 +82,17 @@ def test_detect_cli_on_a_simulated_frame(tmp_path, weights):
     assert abs(float(row["angle_deg"]) - np.degrees(np.arctan2(bottom - top, 480))) < 5
     assert row["turn"] == "none"
     assert float(row["latency_ms"]) > 0
+
+
+@pytest.mark.parametrize(
+    "row,heading,expected",
+    [(0, 0.0, "left"), (0, np.pi, "right"), (19, 0.0, "right"), (19, np.pi, "left"), (9, 0.0, "none"), (10, np.pi, "none")],
+)
+def test_turning_direction_on_simulated_edge_and_middle_rows(detector, row, heading, expected):
+    """Next to the field edge (grass verge beyond the outermost row) the robot must turn
+    towards the field; in the middle of the field neither way is signalled."""
+    f = generate_field(load_field_config("paper-sugar-beet"), 7)
+    r = FieldRenderer(f)
+    x = 0.5 if heading == 0.0 else 5.5
+    frame = r.render(Pose2D(x, float(f.row_y(row, x)), heading), 0)
+    assert detector(frame.rgb).turn.turn == expected

@@ -8,7 +8,6 @@ ops, and seeded so that one seed gives one model.
 from __future__ import annotations
 
 import json
-import math
 import random
 import sys
 import time
@@ -32,6 +31,7 @@ class TrainConfig:
     lr: float = 3e-3
     seed: int = 0
     widths: tuple[int, ...] = (16, 32, 48, 64, 96)
+    full_res: bool = True
     val: Path | None = None
     threads: int = 2
     limit: int | None = None
@@ -61,9 +61,11 @@ def load_split(folder: Path, limit: int | None = None) -> tuple[np.ndarray, np.n
     return np.stack(images), np.stack(labels)
 
 
-def label_to_target(label: np.ndarray) -> np.ndarray:
-    """256 px skeleton label (0/255) -> float target at the head's 128 px resolution."""
+def label_to_target(label: np.ndarray, full_res: bool = False) -> np.ndarray:
+    """256 px skeleton label (0/255) -> float target at the head's resolution (256, or 128)."""
     thick = cv2.dilate(label, np.ones((3, 3), np.uint8))
+    if full_res:
+        return (thick >= 128).astype(np.float32)
     small = cv2.resize(thick, (label.shape[1] // 2, label.shape[0] // 2), interpolation=cv2.INTER_AREA)
     return (small >= 64).astype(np.float32)
 
@@ -136,7 +138,7 @@ def train(cfg: TrainConfig) -> dict:
     sample_w = np.concatenate(weights)
     val = load_split(cfg.val, cfg.limit) if cfg.val else None
 
-    model = RowUNet(cfg.widths)
+    model = RowUNet(cfg.widths, full_res=cfg.full_res)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=1e-4)
     draws = len(parts[0][0])  # an epoch is as many draws as the first folder has frames
     steps_per_epoch = draws // cfg.batch_size
@@ -168,7 +170,7 @@ def train(cfg: TrainConfig) -> dict:
             for i in idx:
                 a, b = augment(images[i], labels[i], rng)
                 xs.append(a)
-                ts.append(label_to_target(b))
+                ts.append(label_to_target(b, cfg.full_res))
             x = to_tensor(np.stack(xs))
             t = torch.from_numpy(np.stack(ts))[:, None]
             loss = loss_fn(model(x), t)
@@ -180,13 +182,13 @@ def train(cfg: TrainConfig) -> dict:
             bar.set_postfix(loss=f"{np.mean(losses[-20:]):.3f}")
         record = {"epoch": epoch + 1, "train_loss": float(np.mean(losses)), "elapsed_s": round(time.time() - t_start, 1)}
         if val is not None and ((epoch + 1) % 5 == 0 or epoch + 1 == cfg.epochs):
-            record.update(evaluate_loss(model, val, loss_fn))
+            record.update(evaluate_loss(model, val, loss_fn, cfg.full_res))
         history.append(record)
         print(json.dumps(record), file=sys.stderr)
 
     cfg.out.mkdir(parents=True, exist_ok=True)
     model.eval()
-    torch.save({"widths": list(cfg.widths), "state_dict": model.state_dict()}, cfg.out / "rownet.pt")
+    torch.save({"widths": list(cfg.widths), "full_res": cfg.full_res, "state_dict": model.state_dict()}, cfg.out / "rownet.pt")
     export_onnx(model, cfg.out / "rownet.onnx")
     summary = {
         "config": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items()},
@@ -201,7 +203,7 @@ def train(cfg: TrainConfig) -> dict:
     return summary
 
 
-def evaluate_loss(model, val: tuple[np.ndarray, np.ndarray], loss_fn) -> dict:
+def evaluate_loss(model, val: tuple[np.ndarray, np.ndarray], loss_fn, full_res: bool = False) -> dict:
     import torch
 
     from navigator.perception.segment import to_tensor
@@ -211,7 +213,7 @@ def evaluate_loss(model, val: tuple[np.ndarray, np.ndarray], loss_fn) -> dict:
     with torch.inference_mode():
         for i in range(0, len(val[0]), 32):
             x = to_tensor(val[0][i : i + 32])
-            t = torch.from_numpy(np.stack([label_to_target(lab) for lab in val[1][i : i + 32]]))[:, None]
+            t = torch.from_numpy(np.stack([label_to_target(lab, full_res) for lab in val[1][i : i + 32]]))[:, None]
             logits = model(x)
             losses.append(loss_fn(logits, t).item())
             pred = (logits > 0).float()
@@ -219,6 +221,3 @@ def evaluate_loss(model, val: tuple[np.ndarray, np.ndarray], loss_fn) -> dict:
             union += float(((pred + t) > 0).float().sum())
     return {"val_loss": float(np.mean(losses)), "val_iou": inter / max(union, 1.0)}
 
-
-def lr_curve(epochs: int) -> list[float]:  # pragma: no cover - documentation helper
-    return [0.5 * (1 + math.cos(math.pi * e / epochs)) for e in range(epochs)]

@@ -31,10 +31,10 @@ class TsmConfig:
     bottom_range: float = 1.0  # B, C = x_A -/+ bottom_range * W
     line_width: float = 1 / 85  # expected skeleton width, fraction of W (6 px at 512)
     min_line_fill: float = 0.15  # mean mask value along A-P_r below which no row is reported
-    anchor_candidates: int = 1  # strongest anchor peaks whose line scans compete
+    anchor_candidates: int = 3  # strongest anchor peaks whose line scans compete
     coarse_candidates: int = 160  # bottom points in the coarse pass (over B..C)
     coarse_samples: int = 96  # samples per line in the coarse pass
-    skip_band: bool = False  # line sums start below the anchor band, where rows no longer converge
+    vertical_prior: float = 0.25  # sigma (fraction of W) of a Gaussian preference for P below A (0 = off)
 
 
 @dataclass(frozen=True)
@@ -140,18 +140,25 @@ def anchor_scan(mask: np.ndarray, cfg: TsmConfig = TsmConfig(), scale: float = 1
 
 
 def bottom_scan(
-    mask: np.ndarray, ax: float, ay: float, xs: np.ndarray, samples: int, scale: float = 1.0, y_from: float | None = None
+    mask: np.ndarray,
+    ax: float,
+    ay: float,
+    xs: np.ndarray,
+    samples: int,
+    scale: float = 1.0,
+    prior_sigma: float = 0.0,
 ) -> tuple[float, float]:
     """Best bottom point among candidates xs (evenly spaced) for lines from (ax, ay): (x, sum).
 
-    Sums start at ``y_from`` (default ay): below the anchor band, where neighbouring rows
-    no longer converge on A, only the central row runs along the line."""
+    With ``prior_sigma`` the sums are weighted by a Gaussian in the bottom point's offset from
+    the anchor (in widths W): the row under the camera projects nearly vertical while its
+    neighbours slant, and a slanted neighbour through the same anchor is often as strong."""
     H = mask.shape[0]
     ends = np.stack([xs, np.full_like(xs, H - 1)], axis=1)
-    y_from = ay if y_from is None else min(y_from, H - 2)
-    t = (y_from - ay) / max(1e-6, H - 1 - ay)
-    starts = np.stack([ax + (xs - ax) * t, np.full_like(xs, y_from)], axis=1)
-    sums = line_sums(mask, starts, ends, samples=samples, scale=scale)
+    sums = line_sums(mask, np.array([ax, ay], np.float32), ends, samples=samples, scale=scale)
+    if prior_sigma > 0:
+        W = mask.shape[1]
+        sums = sums * np.exp(-0.5 * ((xs - ax) / (prior_sigma * W)) ** 2)
     i = int(np.argmax(sums))
     step = float(xs[1] - xs[0]) if len(xs) > 1 else 0.0
     return float(xs[0] + peak_centre(sums, i) * step), float(sums[i])
@@ -166,18 +173,23 @@ def triangle_scan(mask: np.ndarray, cfg: TsmConfig = TsmConfig()) -> RowLine:
     cands, ay, band = anchor_candidates(m, cfg, scale, cfg.anchor_candidates)
     if not cands:
         return RowLine(False, width=W, height=H)
-    y_from = ay + cfg.band_fraction * H / 2 if cfg.skip_band else ay
     n_rows = int(H - 1 - ay) + 1
-    best = None
-    for ax, support in cands:  # the central row is the strongest line from any strong anchor
-        coarse = np.linspace(ax - cfg.bottom_range * W, ax + cfg.bottom_range * W, cfg.coarse_candidates, dtype=np.float32)
-        bx, total = bottom_scan(m, ax, ay, coarse, min(cfg.coarse_samples, n_rows), scale, y_from)
-        if best is None or total > best[3]:
-            best = (ax, support, bx, total, float(coarse[1] - coarse[0]))
-    ax, support, bx, _, step = best
+    # one coarse pass over every (anchor candidate, bottom point) pair: the best pair is the row
+    axs = np.array([c[0] for c in cands], np.float32)
+    span = np.linspace(-cfg.bottom_range * W, cfg.bottom_range * W, cfg.coarse_candidates, dtype=np.float32)
+    step = float(span[1] - span[0])
+    bxs = (axs[:, None] + span[None, :]).ravel()
+    starts = np.repeat(np.stack([axs, np.full_like(axs, ay)], axis=1), len(span), axis=0)
+    ends = np.stack([bxs, np.full_like(bxs, H - 1)], axis=1)
+    sums = line_sums(m, starts, ends, samples=min(cfg.coarse_samples, n_rows), scale=scale).reshape(len(axs), len(span))
+    if cfg.vertical_prior > 0:
+        sums = sums * np.exp(-0.5 * (span / (cfg.vertical_prior * W)) ** 2)[None, :]
+    k, i = np.unravel_index(int(np.argmax(sums)), sums.shape)
+    ax, support = cands[k]
+    bx = float(axs[k] + span[0] + peak_centre(sums[k], int(i)) * step)
     if step > 0.5:
         fine = np.arange(bx - 1.5 * step, bx + 1.5 * step + 0.25, 0.5, dtype=np.float32)
-        bx, _ = bottom_scan(m, ax, ay, fine, min(2 * cfg.coarse_samples, n_rows), scale, y_from)
+        bx, _ = bottom_scan(m, ax, ay, fine, min(2 * cfg.coarse_samples, n_rows), scale, cfg.vertical_prior)
     length = max(1.0, math.hypot(bx - ax, H - 1 - ay))
     fill = float(line_sums(m, np.array([ax, ay]), np.array([bx, H - 1.0]), scale=scale)[0]) / length
     if fill < cfg.min_line_fill:

@@ -89,6 +89,13 @@ def _grass_texture(rng: np.random.Generator) -> np.ndarray:
     return np.clip(base * (0.6 + 0.5 * n[..., None]) * (0.75 + 0.5 * blades[..., None]), 0, 1)
 
 
+def _wrap_texels(x: np.ndarray) -> np.ndarray:
+    """World metres -> texture coordinates wrapped into [0, TEX_SIZE), via 1/16-texel fixed
+    point (a bitwise and instead of a float modulo, which costs several times more)."""
+    fixed = (x * np.float32(16 / TEXEL)).astype(np.int32) & (TEX_SIZE * 16 - 1)
+    return fixed.astype(np.float32) * np.float32(1 / 16)
+
+
 def _remap_flat(src: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Bilinear, wrapping lookups at N points (cv2.remap wants maps under 32767 a side)."""
     n = len(x)
@@ -143,14 +150,17 @@ class FieldRenderer:
         self._canopy_px = np.flatnonzero((~self.sky & (t1 < 20.0)).ravel())
         self._c_xy = tuple(a.ravel()[self._canopy_px].astype(np.float32) for a in self._c_local)
         self._c_depth_px = self._c_depth.ravel()[self._canopy_px]
-        # ground pixels, the near ones first: texture levels are then two contiguous slices
+        # ground pixels, far ones (blurred texture level) first. Without camera roll the horizon
+        # is an image row, so in raster order they are one contiguous block of far rows
+        # followed by near rows, and the frame is filled with slice copies, not scatters.
         ground = np.flatnonzero(~self.sky.ravel())
         far = t0.ravel()[ground] > 3.0
-        self._ground_px = np.concatenate([ground[~far], ground[far]])
-        self._n_near = int((~far).sum())
+        self._ground_px = np.concatenate([ground[far], ground[~far]])
+        self._n_far = int(far.sum())
+        contiguous = bool(np.all(np.diff(self._ground_px) == 1)) if len(ground) > 1 else False
+        self._ground_slice = slice(int(self._ground_px[0]), int(self._ground_px[-1]) + 1) if contiguous else None
         self._g_xy = tuple(a.ravel()[self._ground_px].astype(np.float32) for a in self._g_local)
         self._t0_g = t0.ravel()[self._ground_px].astype(np.float32)
-        self._far = np.arange(len(self._ground_px)) >= self._n_near
         self._label_halfwidth = (3.0 * k.width / 512) * self._t0_g / k.fx  # 6 px at 512 px width, in metres
         self._sky_rgb = self._sky_image()
         self._depth_noise = [rng.standard_normal(self.ground_depth.shape).astype(np.float32) for _ in range(4)]
@@ -190,18 +200,17 @@ class FieldRenderer:
         y_lo = f.row_y(0, 0.0) - f.curve(0.0) - cfg.verge - sp / 2
         y_hi = f.row_y(f.rows - 1, 0.0) - f.curve(0.0) + cfg.verge + sp / 2
         grass = (u < y_lo) | (u > y_hi) | (gx < -cfg.headland) | (gx > cfg.row_length + cfg.headland)
-        inv = np.float32(1 / TEXEL)
-        tx = np.mod(gx * inv, TEX_SIZE)
-        ty = np.mod(gy * -inv, TEX_SIZE)
-        col = np.empty((len(gidx), 3), np.uint8)
-        nn = self._n_near
-        col[:nn] = _remap_flat(self._soil, tx[:nn], ty[:nn])
-        col[nn:] = _remap_flat(self._soil_far, tx[nn:], ty[nn:])
+        tx, ty = _wrap_texels(gx), _wrap_texels(-gy)
+        rgb_flat = self._sky_rgb.reshape(-1, 3).copy()
+        col = rgb_flat[self._ground_slice] if self._ground_slice is not None else np.empty((len(gidx), 3), np.uint8)
+        nf = self._n_far
+        col[:nf] = _remap_flat(self._soil_far, tx[:nf], ty[:nf])
+        col[nf:] = _remap_flat(self._soil, tx[nf:], ty[nf:])
         if grass.any():
             g = np.flatnonzero(grass)
-            gn, gf = g[g < nn], g[g >= nn]
-            col[gn] = _remap_flat(self._grass, tx[gn], ty[gn])
+            gf, gn = g[g < nf], g[g >= nf]
             col[gf] = _remap_flat(self._grass_far, tx[gf], ty[gf])
+            col[gn] = _remap_flat(self._grass, tx[gn], ty[gn])
         # tyre tracks of tramlines: smooth, darker, compacted soil in the inter-rows
         if f.tramline_rows.size:
             kk = np.floor(u / sp).astype(np.int64)
@@ -210,8 +219,8 @@ class FieldRenderer:
             on = lut[np.clip(kk, 0, f.rows + 1)] & (np.abs(u - (kk + 0.5) * sp) < 0.12 + 0.08 * cfg.tramlines.strength)
             on &= ~grass
             col[on] = (col[on] * 0.55 + np.array([23, 19, 16], np.float32)).astype(np.uint8)
-        rgb_flat = self._sky_rgb.reshape(-1, 3).copy()
-        rgb_flat[gidx] = col
+        if self._ground_slice is None:
+            rgb_flat[gidx] = col
         # weeds: at most one per 10 cm cell, from a hash of the cell (deterministic, no storage)
         if f.weed_density > 0.005:
             self._draw_weeds(rgb_flat, gidx, gx, gy, grass)
@@ -269,52 +278,52 @@ class FieldRenderer:
 
     def _draw_plants(self, pose: Pose2D, rgb_flat, plant_mask, depth) -> None:
         f, cfg = self.field, self.field.config
-        sp, ss = cfg.row_spacing, cfg.seed_spacing
+        sp, ss = np.float32(cfg.row_spacing), np.float32(cfg.seed_spacing)
         idx = self._canopy_px
         cx, cy = self.world_points(pose, self._c_xy)
         u = cy - f.curve(cx)
-        i = np.rint(u / sp).astype(np.int64)
-        r_max = float(f.plant_radius.max()) * 1.05
-        inside = (i >= 0) & (i < f.rows) & (cx > -r_max) & (cx < cfg.row_length + r_max)
-        i_c = np.clip(i, 0, f.rows - 1)
-        e = u - i_c * sp - f.row_offset[i_c]
+        i = np.rint(u * (1 / sp)).astype(np.int32)
+        r_max = np.float32(f.plant_radius.max() * 1.05)
+        inside = (i >= 0) & (i < f.rows) & (cx > -r_max) & (cx < np.float32(cfg.row_length) + r_max)
+        np.clip(i, 0, f.rows - 1, out=i)
+        e = u - i * sp
+        if f.row_offset.any():
+            e -= f.row_offset.astype(np.float32)[i]
         cand = inside & (np.abs(e) < r_max)
-        if not cand.any():
-            return
         sel = np.flatnonzero(cand)
-        idx, cx, e, i_c = idx[sel], cx[sel], e[sel], i_c[sel]
+        if sel.size == 0:
+            return
+        idx, cx, e, i_c = idx[sel], cx[sel], e[sel], i[sel]
         best = np.full(len(idx), np.inf, np.float32)
         best_rel = np.zeros(len(idx), np.float32)
         best_tone = np.zeros(len(idx), np.float32)
-        j0 = np.rint(cx / ss).astype(np.int64)
         slots = f.plant_x.shape[1]
-        flat_x, flat_dy, flat_r = f.plant_x.ravel(), f.plant_dy.ravel(), f.plant_radius.ravel()
+        j_lo = np.floor(cx * (1 / ss)).astype(np.int32)
+        flat_x, flat_dy = f.plant_x.ravel().astype(np.float32), f.plant_dy.ravel().astype(np.float32)
+        flat_r = f.plant_radius.ravel().astype(np.float32)
         flat_present, flat_angle, flat_leaves = f.present.ravel(), f.plant_angle.ravel(), f.plant_leaves.ravel()
         base = i_c * slots
-        for dj in (-1, 0, 1):
-            kf = base + np.clip(j0 + dj, 0, slots - 1)
+        for dj in (0, 1):  # the two seed slots either side of the pixel
+            kf = base + np.clip(j_lo + dj, 0, slots - 1)
             dx = cx - flat_x[kf]
             dy = e - flat_dy[kf]
-            rho = np.hypot(dx, dy)
+            rho2 = dx * dx + dy * dy
             R = flat_r[kf]
-            near = (rho < R) & flat_present[kf]
-            if not near.any():
-                continue
+            near = (rho2 < R * R) & flat_present[kf]
             n = np.flatnonzero(near)
+            if n.size == 0:
+                continue
             kn = kf[n]
             theta = np.arctan2(dy[n], dx[n]) - flat_angle[kn]
-            lobes = flat_leaves[kn] / 2.0
-            shape = 0.35 + 0.65 * np.abs(np.cos(lobes * theta)) ** 0.7
-            rel = rho[n] / (R[n] * shape)
-            hit = rel < 1.0
-            n, rel, kn = n[hit], rel[hit], kn[hit]
-            better = rel < best[n]
-            n, rel, kn = n[better], rel[better], kn[better]
+            shape = 0.35 + 0.65 * np.abs(np.cos(flat_leaves[kn] * 0.5 * theta)) ** 0.7
+            rel = np.sqrt(rho2[n]) / (R[n] * shape)
+            keep = (rel < 1.0) & (rel < best[n])
+            n, rel, kn = n[keep], rel[keep], kn[keep]
             best[n] = rel
             best_rel[n] = rel
             best_tone[n] = (kn * 17 % 13) / 13.0
-        hit = np.isfinite(best)
-        if not hit.any():
+        hit = np.flatnonzero(np.isfinite(best))
+        if hit.size == 0:
             return
         px = idx[hit]
         rel = best_rel[hit][:, None]
@@ -323,7 +332,7 @@ class FieldRenderer:
         vein = np.exp(-((rel - 0.5) ** 2) / 0.02) * 0.08
         rgb_flat[px] = (np.clip(leaf + vein, 0, 1) * 255).astype(np.uint8)
         plant_mask[px] = 255
-        depth[px] = self._c_depth_px[sel][hit]
+        depth[px] = self._c_depth_px[sel[hit]]
 
     def _light(self, rgb: np.ndarray, pose: Pose2D, gidx, gx) -> np.ndarray:
         ill = self.field.config.illumination

@@ -1,0 +1,9 @@
+#!/usr/bin/env bash
+# Every benchmark, JSON results in docs/bench/ (run on an otherwise idle machine).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+. .venv/bin/activate
+mkdir -p docs/bench
+python scripts/bench_perception.py --json docs/bench/perception.json
+python scripts/bench_sim.py --json docs/bench/sim.json
+python scripts/bench_resolution.py | tee docs/bench/resolution.txt

@@ -1,0 +1,1 @@
+"""The FastAPI supervisor of the navigator process (next stage)."""
