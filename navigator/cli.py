@@ -54,14 +54,16 @@ def _cmd_detect(args: argparse.Namespace) -> int:
         detector = Detector(weights=args.weights, threads=args.threads)
     except ModelError as exc:
         raise UsageError(str(exc)) from exc
-    return run_batch([Path(p) for p in args.paths], Path(args.out), grey=False, process=detector)
+    overlays = Path(args.overlays) if args.overlays else None
+    return run_batch([Path(p) for p in args.paths], Path(args.out), grey=False, process=detector, overlays=overlays)
 
 
 def _cmd_tsm(args: argparse.Namespace) -> int:
     from navigator.detect_cli import run_batch
     from navigator.perception.pipeline import analyse_mask
 
-    return run_batch([Path(p) for p in args.paths], Path(args.out), grey=True, process=analyse_mask)
+    overlays = Path(args.overlays) if args.overlays else None
+    return run_batch([Path(p) for p in args.paths], Path(args.out), grey=True, process=analyse_mask, overlays=overlays)
 
 
 def _cmd_sim_render(args: argparse.Namespace) -> int:
@@ -95,11 +97,13 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--out", required=True, metavar="FILE.csv")
     d.add_argument("--weights", default=None, help="ONNX weights (default: the committed model)")
     d.add_argument("--threads", type=int, default=None)
+    d.add_argument("--overlays", metavar="DIR", help="also write a picture of each result (mask, row line, EOR) there")
     d.set_defaults(func=_cmd_detect)
 
     m = sub.add_parser("tsm", help="the same CSV from given skeleton masks (white rows on black), no network")
     m.add_argument("paths", nargs="+", metavar="PATH", help="mask files or folders of masks")
     m.add_argument("--out", required=True, metavar="FILE.csv")
+    m.add_argument("--overlays", metavar="DIR", help="also write a picture of each result there")
     m.set_defaults(func=_cmd_tsm)
 
     sim = sub.add_parser("sim", help="the simulated field and robot")

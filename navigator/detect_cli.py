@@ -13,8 +13,9 @@ from navigator.perception.imageio import ImageReadError, expand_paths, read_imag
 from navigator.perception.pipeline import CSV_COLUMNS, Detection
 
 
-def run_batch(paths: list[Path], out: Path, grey: bool, process: Callable[[np.ndarray], Detection]) -> int:
-    """Process every image, write the CSV (also when some fail); exit code 1 if any failed."""
+def run_batch(paths: list[Path], out: Path, grey: bool, process: Callable[[np.ndarray], Detection], overlays: Path | None = None) -> int:
+    """Process every image, write the CSV (also when some fail); exit code 1 if any failed.
+    With ``overlays``, also a picture of each result there (same file name, PNG)."""
     from tqdm import tqdm
 
     files, errors = expand_paths(paths)
@@ -40,6 +41,14 @@ def run_batch(paths: list[Path], out: Path, grey: bool, process: Callable[[np.nd
                 continue
             writer.writerow(det.csv_row(path.name))
             fh.flush()
+            if overlays is not None:
+                import cv2
+
+                from navigator.perception.overlay import draw_detection
+
+                overlays.mkdir(parents=True, exist_ok=True)
+                pic = draw_detection(img, det)
+                cv2.imwrite(str(overlays / (path.stem + ".png")), cv2.cvtColor(pic, cv2.COLOR_RGB2BGR))
     if not files and not errors:
         print("rownav: error: no images found", file=sys.stderr)
         return 1

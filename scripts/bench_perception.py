@@ -13,8 +13,6 @@ per 512x512 frame (segmentation + scans, decoded image in memory), and TSM alone
 from __future__ import annotations
 
 import argparse
-import json
-import platform
 import sys
 import time
 from pathlib import Path
@@ -25,6 +23,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from navigator.evaluate.labels import central_labelled_row  # noqa: E402
+from navigator.evaluate.report import emit_report, new_report  # noqa: E402
 from navigator.paths import shared_dataset  # noqa: E402
 from navigator.perception.imageio import list_images, read_image  # noqa: E402
 from navigator.perception.orientation import turning_direction  # noqa: E402
@@ -83,17 +82,16 @@ def main() -> int:
             t0 = time.perf_counter()
             triangle_scan(m)
             tsm_t.append((time.perf_counter() - t0) * 1000)
-    report = {
-        "date": time.strftime("%Y-%m-%d"),
-        "machine": f"{platform.processor() or platform.machine()}, {__import__('os').cpu_count()} cores",
-        "split": args.split,
+    report = new_report(split=args.split)
+    report |= {
         "frames": len(rows),
         "within_5deg_25px": float(within.mean()),
         "within_5deg_25px_both_ends": float(within_both.mean()),
         "median_angle_err_deg": float(np.median(da)),
         "median_bottom_err_px": float(np.median(db)),
-        "edge_frames": len(edge),
-        "edge_correct": sum(r["turn"] == r["ref_turn"] for r in edge),
+        # the labels' own O_F as reference: frames whose labels show rows on one side only
+        "label_edge_frames": [r["image"] for r in edge],
+        "label_edge_frames_matching": sum(r["turn"] == r["ref_turn"] for r in edge),
         "middle_frames": len(middle),
         "middle_false_turns": sum(r["turn"] != "none" for r in middle),
         "detect_median_ms": float(np.median(lat)),
@@ -101,10 +99,7 @@ def main() -> int:
         "tsm_median_ms_512": float(np.median(tsm_t)),
         "failures": [r["image"] for r in rows if not (r["da"] <= 5 and r["db"] <= 25)],
     }
-    print(json.dumps(report, indent=1))
-    if args.json:
-        Path(args.json).write_text(json.dumps(report, indent=1))
-    return 0
+    return emit_report(report, args.json)
 
 
 if __name__ == "__main__":

@@ -8,10 +8,8 @@ pipeline on rendered frames against the simulator's ground truth.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
-import platform
 import sys
 import time
 from pathlib import Path
@@ -21,6 +19,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from navigator.evaluate.report import emit_report, new_report  # noqa: E402
 from navigator.robot.protocols import Pose2D, VelocityCommand  # noqa: E402
 from navigator.robot.sim.field import load_field_config  # noqa: E402
 from navigator.robot.sim.world import SimDrive, SimWorld, start_pose  # noqa: E402
@@ -142,7 +141,7 @@ def main() -> int:
     ap.add_argument("--detect-frames", type=int, default=200)
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
-    report = {"date": time.strftime("%Y-%m-%d"), "machine": f"{platform.machine()}, {os.cpu_count()} cores"}
+    report = new_report()
     # rendering on one core
     cv2.setNumThreads(1)
     if hasattr(os, "sched_setaffinity"):
@@ -165,10 +164,7 @@ def main() -> int:
         report["detect_on_sim_overall"] = sum(v["within_5deg_25px"] * v["frames"] for v in report["detect_on_sim"].values()) / max(
             1, all_frames
         )
-    print(json.dumps(report, indent=1))
-    if args.json:
-        Path(args.json).write_text(json.dumps(report, indent=1))
-    return 0
+    return emit_report(report, args.json)
 
 
 if __name__ == "__main__":

@@ -38,7 +38,7 @@ def test_tsm_folder_to_csv(masks, tmp_path):
     r = by["2.png"]
     top, bottom = float(r["top_x"]), float(r["bottom_x"])
     assert bottom == pytest.approx(256, abs=2)
-    assert float(r["angle_deg"]) == pytest.approx(np.degrees(np.arctan2(bottom - top, 512)), abs=1e-3)
+    assert float(r["angle_deg"]) == pytest.approx(np.degrees(np.arctan2(bottom - top, 512)), abs=3e-3)  # CSV rounding
     assert float(r["offset_px"]) == pytest.approx(bottom - 256, abs=1e-2)
     assert r["turn"] == "none" and r["eor_y"] == ""
     assert float(r["latency_ms"]) > 0
@@ -48,6 +48,16 @@ def test_tsm_folder_to_csv(masks, tmp_path):
     assert float(big["eor_y"]) == pytest.approx(400, abs=14)
     empty = by["10.png"]
     assert empty["top_x"] == "" and empty["bottom_x"] == "" and empty["turn"] == "none"
+
+
+def test_overlays_are_written_for_each_result(masks, tmp_path):
+    ov = tmp_path / "ov"
+    assert main(["tsm", str(masks), "--out", str(tmp_path / "o.csv"), "--overlays", str(ov)]) == 0
+    pics = sorted(p.name for p in ov.iterdir())
+    assert pics == ["1.png", "10.png", "2.png"]
+    pic = cv2.imread(str(ov / "2.png"))
+    assert pic.shape[:2] == (512, 512)
+    assert (pic[:, :, 2].astype(int) - pic[:, :, 1] > 100).any()  # the red row line is drawn
 
 
 def test_bad_files_are_reported_and_the_rest_written(masks, tmp_path, capsys):

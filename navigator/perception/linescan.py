@@ -7,24 +7,33 @@ the line integral of the mask in pixel units, so segments of different length co
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import cv2
 import numpy as np
 
 
-def line_sums(mask: np.ndarray, start: np.ndarray, end: np.ndarray, samples: int | None = None, scale: float = 1.0) -> np.ndarray:
-    """Sum of ``mask * scale`` along the segments start[i] -> end[i] ((N,2) or (2,) arrays of x, y).
+@lru_cache(maxsize=64)
+def _unit_steps(m: int) -> np.ndarray:
+    return np.linspace(0.0, 1.0, m, dtype=np.float32)
 
-    ``samples`` points per segment (default: one per pixel of the longest segment)."""
-    start = np.broadcast_to(np.asarray(start, dtype=np.float32), np.broadcast_shapes(np.shape(start), np.shape(end)))
-    end = np.broadcast_to(np.asarray(end, dtype=np.float32), start.shape)
-    start, end = np.atleast_2d(start), np.atleast_2d(end)
-    length = np.hypot(*(end - start).T)
-    m = samples or int(max(2, np.ceil(length.max()) + 1))
-    t = np.linspace(0.0, 1.0, m, dtype=np.float32)
-    xs = start[:, :1] + (end[:, :1] - start[:, :1]) * t
-    ys = start[:, 1:] + (end[:, 1:] - start[:, 1:]) * t
+
+def line_sums(mask: np.ndarray, start: np.ndarray, end: np.ndarray, samples: int | None = None, scale: float = 1.0) -> np.ndarray:
+    """Sum of ``mask * scale`` along the segments start[i] -> end[i] ((N,2) or (2,) arrays of x, y;
+    one side may be a single point). ``samples`` points per segment (default: one per pixel of
+    the longest segment). Kept lean: it runs a dozen times per frame on small batches."""
+    start = np.asarray(start, dtype=np.float32).reshape(-1, 2)
+    end = np.asarray(end, dtype=np.float32).reshape(-1, 2)
+    d = end - start
+    if start.shape[0] < d.shape[0]:
+        start = np.broadcast_to(start, d.shape)
+    length = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
+    m = samples or int(length.max()) + 2
+    t = _unit_steps(m)
+    xs = start[:, :1] + d[:, :1] * t
+    ys = start[:, 1:] + d[:, 1:] * t
     vals = cv2.remap(mask, xs, ys, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
-    return vals.mean(axis=1, dtype=np.float32) * (length * scale)
+    return vals.sum(axis=1, dtype=np.float32) * (length * (scale / m))
 
 
 def prepare_mask(mask: np.ndarray) -> tuple[np.ndarray, float]:
@@ -53,19 +62,26 @@ def as_float_mask(mask: np.ndarray) -> np.ndarray:
 def peak_centre(values: np.ndarray, i: int, rel: float = 0.9) -> float:
     """Sub-sample position of the peak at index i: the centroid of the contiguous run around
     i above ``rel`` of the peak, weighted by the excess. Unlike a parabola this stays centred
-    on the plateau a thick line gives."""
-    v = np.asarray(values, dtype=np.float64)
-    peak = v[i]
+    on the plateau a thick line gives. (Plain Python on a short window: it is called on small
+    arrays several times per frame, where numpy's per-call overhead dominates.)"""
+    lo0 = max(0, i - 64)
+    v = values[lo0 : i + 65].tolist()
+    j = i - lo0
+    peak = v[j]
     if peak <= 0:
         return float(i)
     floor = rel * peak
-    below = v < floor
-    lo = i - int(np.argmax(below[i::-1])) + 1 if below[: i + 1].any() else 0
-    hi = i + int(np.argmax(below[i:])) if below[i:].any() else len(v)
-    w = v[lo:hi] - floor
-    if w.sum() <= 0:
-        return float(i)
-    return float((np.arange(lo, hi) * w).sum() / w.sum())
+    lo, hi = j, j + 1
+    while lo > 0 and v[lo - 1] >= floor:
+        lo -= 1
+    while hi < len(v) and v[hi] >= floor:
+        hi += 1
+    total = moment = 0.0
+    for k in range(lo, hi):
+        w = v[k] - floor
+        total += w
+        moment += k * w
+    return lo0 + (moment / total if total > 0 else float(j))
 
 
 def parabolic_peak(values: np.ndarray, i: int) -> float:

@@ -88,6 +88,7 @@ class RowSegmenter:
         self._batched = not isinstance(shape[0], int) or shape[0] != 1
         self.flip = flip
         self.path = path
+        self(np.zeros((self.input_size, self.input_size, 3), np.uint8))  # warm-up: first runs are slow
 
     def preprocess(self, rgb: np.ndarray) -> np.ndarray:
         s = self.input_size

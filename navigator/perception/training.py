@@ -220,4 +220,3 @@ def evaluate_loss(model, val: tuple[np.ndarray, np.ndarray], loss_fn, full_res: 
             inter += float((pred * t).sum())
             union += float(((pred + t) > 0).float().sum())
     return {"val_loss": float(np.mean(losses)), "val_iou": inter / max(union, 1.0)}
-

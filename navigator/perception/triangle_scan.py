@@ -32,8 +32,10 @@ class TsmConfig:
     line_width: float = 1 / 85  # expected skeleton width, fraction of W (6 px at 512)
     min_line_fill: float = 0.15  # mean mask value along A-P_r below which no row is reported
     anchor_candidates: int = 3  # strongest anchor peaks whose line scans compete
-    coarse_candidates: int = 160  # bottom points in the coarse pass (over B..C)
-    coarse_samples: int = 96  # samples per line in the coarse pass
+    coarse_candidates: int = 128  # bottom points in the coarse pass (over B..C)
+    coarse_samples: int = 48  # samples per line in the coarse pass (twice that in the fine passes)
+    refine_reach: float = 2.0  # how far (line widths) the refinement looks either side
+    refine_passes: int = 1  # alternate refinements of A (with P_r fixed) and P_r after the scan
     vertical_prior: float = 0.25  # sigma (fraction of W) of a Gaussian preference for P below A (0 = off)
 
 
@@ -156,12 +158,13 @@ def bottom_scan(
     H = mask.shape[0]
     ends = np.stack([xs, np.full_like(xs, H - 1)], axis=1)
     sums = line_sums(mask, np.array([ax, ay], np.float32), ends, samples=samples, scale=scale)
+    raw = sums
     if prior_sigma > 0:
         W = mask.shape[1]
         sums = sums * np.exp(-0.5 * ((xs - ax) / (prior_sigma * W)) ** 2)
     i = int(np.argmax(sums))
     step = float(xs[1] - xs[0]) if len(xs) > 1 else 0.0
-    return float(xs[0] + peak_centre(sums, i) * step), float(sums[i])
+    return float(xs[0] + peak_centre(sums, i) * step), float(raw[i])
 
 
 def triangle_scan(mask: np.ndarray, cfg: TsmConfig = TsmConfig()) -> RowLine:
@@ -187,11 +190,25 @@ def triangle_scan(mask: np.ndarray, cfg: TsmConfig = TsmConfig()) -> RowLine:
     k, i = np.unravel_index(int(np.argmax(sums)), sums.shape)
     ax, support = cands[k]
     bx = float(axs[k] + span[0] + peak_centre(sums[k], int(i)) * step)
-    if step > 0.5:
-        fine = np.arange(bx - 1.5 * step, bx + 1.5 * step + 0.25, 0.5, dtype=np.float32)
-        bx, _ = bottom_scan(m, ax, ay, fine, min(2 * cfg.coarse_samples, n_rows), scale, cfg.vertical_prior)
+    fs = max(0.5, W / 512)  # fine step: half a pixel up to 256 px wide masks, coarser above
+    n_fine = min(2 * cfg.coarse_samples, n_rows)
+    lw = max(1.0, cfg.line_width * W)
+    if step > fs:
+        fine = np.arange(bx - 1.5 * step, bx + 1.5 * step + fs / 2, fs, dtype=np.float32)
+        bx, total = bottom_scan(m, ax, ay, fine, n_fine, scale, cfg.vertical_prior)
+    else:
+        total = float(line_sums(m, np.array([ax, ay]), np.array([bx, H - 1.0]), samples=n_fine, scale=scale)[0])
+    for _ in range(cfg.refine_passes):  # A with P_r fixed, then P_r with A fixed
+        reach = cfg.refine_reach * lw
+        tops = np.arange(ax - reach, ax + reach + fs / 2, fs, dtype=np.float32)
+        s_top = line_sums(
+            m, np.array([bx, H - 1.0], np.float32), np.stack([tops, np.full_like(tops, ay)], axis=1), samples=n_fine, scale=scale
+        )
+        ax = float(tops[0] + peak_centre(s_top, int(np.argmax(s_top))) * fs)
+        fine = np.arange(bx - reach, bx + reach + fs / 2, fs, dtype=np.float32)
+        bx, total = bottom_scan(m, ax, ay, fine, n_fine, scale, cfg.vertical_prior)
     length = max(1.0, math.hypot(bx - ax, H - 1 - ay))
-    fill = float(line_sums(m, np.array([ax, ay]), np.array([bx, H - 1.0]), scale=scale)[0]) / length
+    fill = total / length
     if fill < cfg.min_line_fill:
         return RowLine(False, width=W, height=H, support=support, fill=fill)
     top_x = ax + (bx - ax) * (0 - ay) / (H - 1 - ay) if H - 1 > ay else ax

@@ -255,26 +255,30 @@ class FieldRenderer:
 
     def _draw_weeds(self, rgb_flat, gidx, gx, gy, grass) -> None:
         f = self.field
-        size = 0.1
-        ix = np.floor(gx / size).astype(np.int64)
-        iy = np.floor(gy / size).astype(np.int64)
-        h = (ix * 73856093) ^ (iy * 19349663) ^ (f.seed * 83492791)
-        h = (h * 2654435761) & 0xFFFFFFFF
-        has = (h & 0xFFFF) < int(f.weed_density * 65536)
+        inv = np.float32(10.0)  # 10 cm cells
+        ix = np.floor(gx * inv).astype(np.int32)
+        iy = np.floor(gy * inv).astype(np.int32)
+        h = (ix * np.int32(73856093)) ^ (iy * np.int32(19349663)) ^ np.int32(f.seed * 83492791 & 0x7FFFFFFF)
+        h = (h.astype(np.uint32) * np.uint32(2654435761)).astype(np.uint32)
+        has = (h & np.uint32(0xFFFF)) < np.uint32(int(f.weed_density * 65536))
         has &= ~grass
-        if not has.any():
+        sel = np.flatnonzero(has)
+        if sel.size == 0:
             return
-        hh = h[has]
-        cx = (ix[has] + 0.2 + 0.6 * ((hh >> 16) & 0xFF) / 255) * size
-        cy = (iy[has] + 0.2 + 0.6 * ((hh >> 24) & 0xFF) / 255) * size
-        r = 0.012 + 0.028 * ((hh >> 8) & 0xFF) / 255
-        d = np.hypot(gx[has] - cx, gy[has] - cy)
-        hit = d < r
-        if not hit.any():
+        hh = h[sel]
+        k = np.float32(0.6 / 255 / 10)
+        cx = (ix[sel] + np.float32(0.2)) * np.float32(0.1) + ((hh >> 16) & 0xFF).astype(np.float32) * k
+        cy = (iy[sel] + np.float32(0.2)) * np.float32(0.1) + ((hh >> 24) & 0xFF).astype(np.float32) * k
+        r = np.float32(0.012) + ((hh >> 8) & 0xFF).astype(np.float32) * np.float32(0.028 / 255)
+        dx, dy = gx[sel] - cx, gy[sel] - cy
+        d2 = dx * dx + dy * dy
+        hit = np.flatnonzero(d2 < r * r)
+        if hit.size == 0:
             return
-        shade = (0.75 + 0.35 * (1 - d[hit] / r[hit]))[:, None]
-        col = np.array([0.35, 0.50, 0.15], np.float32) * 255 * shade
-        rgb_flat[gidx[np.flatnonzero(has)[hit]]] = np.clip(col, 0, 255).astype(np.uint8)
+        rel = np.sqrt(d2[hit]) / r[hit]
+        shade = (np.float32(1.1) - np.float32(0.35) * rel)[:, None]
+        col = np.array([0.35, 0.50, 0.15], np.float32) * np.float32(255) * shade
+        rgb_flat[gidx[sel[hit]]] = np.clip(col, 0, 255).astype(np.uint8)
 
     def _draw_plants(self, pose: Pose2D, rgb_flat, plant_mask, depth) -> None:
         f, cfg = self.field, self.field.config
@@ -353,7 +357,8 @@ class FieldRenderer:
             shade[gidx] = np.clip((bands - 0.55) * 4, 0, 1)
             shade = np.maximum(shade.reshape(rgb.shape[:2]), self._robot_shadow)
             shade[self.sky] = 0
-            out = (out * (1 - (0.35 + 0.3 * s) * shade)[..., None]).astype(np.uint8)
+            factor = ((1 - (0.35 + 0.3 * s) * shade) * 255).astype(np.uint8)
+            out = cv2.multiply(out, cv2.merge([factor, factor, factor]), scale=1 / 255)
         return out
 
     # -- ground truth ---------------------------------------------------------------------
