@@ -8,6 +8,7 @@ pipeline on rendered frames against the simulator's ground truth.
 from __future__ import annotations
 
 import argparse
+import csv
 import math
 import os
 import sys
@@ -20,6 +21,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from navigator.evaluate.report import emit_report, new_report  # noqa: E402
+from navigator.perception.imageio import read_image  # noqa: E402
 from navigator.robot.protocols import Pose2D, VelocityCommand  # noqa: E402
 from navigator.robot.sim.field import load_field_config  # noqa: E402
 from navigator.robot.sim.world import SimDrive, SimWorld, start_pose  # noqa: E402
@@ -106,33 +108,48 @@ def detect_accuracy(preset: str, frames: int, seed: int, detector) -> dict:
     }
 
 
-def render_run_accuracy(preset: str, frames: int, seed: int, detector, fps: float = 5.0) -> dict:
-    """The frames of `rownav sim render` (first row, straight at 0.3 m/s), here at 5 fps."""
-    import csv
+def render_run_accuracy(preset: str, frames: int, seed: int, detector, fps: float = 3.0) -> dict:
+    """The frames of `rownav sim render` (first row, straight at 0.3 m/s), here at 3 fps so that
+    60 frames cover a 6 m row to its end."""
     import tempfile
 
-    from navigator.perception.imageio import read_image
     from navigator.robot.sim.commands import render_run
 
     with tempfile.TemporaryDirectory() as d:
         render_run(preset, seed, frames, Path(d), fps=fps)
-        gt = list(csv.DictReader(open(Path(d) / "gt.csv")))
-        n = ok = 0
-        errs = []
-        for row in gt:
-            if not row["top_x"]:
-                continue
-            img = read_image(Path(d) / f"rgb_{row['frame']}.png")
-            det = detector(img)
-            n += 1
-            top, bottom = float(row["top_x"]), float(row["bottom_x"])
-            if not det.line.found:
-                errs.append(math.inf)
-                continue
-            da = abs(det.line.angle_deg - math.degrees(math.atan2(bottom - top, img.shape[0])))
+        det = {}
+        for row in csv.DictReader(open(Path(d) / "gt.csv")):
+            det[row["frame"]] = detector(read_image(Path(d) / f"rgb_{row['frame']}.png"))
+        return score_frames(Path(d) / "gt.csv", det)
+
+
+def score_frames(gt_csv: Path, det: dict, width: int = 640, height: int = 480) -> dict:
+    """Within 5 deg / 25 px (at 512 px width) over all frames with a visible row, and over those
+    whose row reaches the TSM's anchor bands (no end of row in the lower 40 %: below that the
+    robot is already switching rows, and TSM by design reports no row)."""
+    res = {"all": [0, 0], "in_row": [0, 0]}
+    errs = []
+    for row in csv.DictReader(open(gt_csv)):
+        if not row["top_x"]:
+            continue
+        d = det[row["frame"]]
+        top, bottom = float(row["top_x"]), float(row["bottom_x"])
+        ok = False
+        if d.line.found:
+            da = abs(d.line.angle_deg - math.degrees(math.atan2(bottom - top, height)))
             errs.append(da)
-            ok += da <= 5 and abs(det.line.bottom_x - bottom) * 512 / img.shape[1] <= 25
-    return {"frames": n, "within_5deg_25px": ok / max(1, n), "median_angle_err_deg": float(np.median(errs)) if errs else math.nan}
+            ok = da <= 5 and abs(d.line.bottom_x - bottom) * 512 / width <= 25
+        keys = ["all"] + (["in_row"] if not row["eor_y"] or float(row["eor_y"]) < 0.6 * height else [])
+        for k in keys:
+            res[k][0] += ok
+            res[k][1] += 1
+    return {
+        "frames": res["all"][1],
+        "within_5deg_25px": res["all"][0] / max(1, res["all"][1]),
+        "frames_in_row": res["in_row"][1],
+        "within_5deg_25px_in_row": res["in_row"][0] / max(1, res["in_row"][1]),
+        "median_angle_err_deg": float(np.median(errs)) if errs else math.nan,
+    }
 
 
 def main() -> int:
@@ -155,7 +172,7 @@ def main() -> int:
         from navigator.perception.pipeline import Detector
 
         det = Detector()
-        report["sim_render_frames"] = {p: render_run_accuracy(p, 30, 1, det) for p in ("paper-sugar-beet", "weedy", "gappy", "curved")}
+        report["sim_render_frames"] = {p: render_run_accuracy(p, 60, 1, det) for p in ("paper-sugar-beet", "weedy", "gappy", "curved")}
         report["detect_on_sim"] = {
             p: detect_accuracy(p, args.detect_frames, s, det)
             for p, s in (("paper-sugar-beet", 1), ("weedy", 2), ("gappy", 3), ("curved", 4))

@@ -9,7 +9,7 @@ bash scripts/setup.sh
 out=${1:-runs/demo}
 mkdir -p "$out"
 rownav sim render --field paper-sugar-beet --seed 1 --frames 150 --fps 10 --out "$out/sim"
-rownav detect "$out/sim" --out "$out/sim_detect.csv"
+rownav detect "$out"/sim/rgb_*.png --out "$out/sim_detect.csv" --overlays "$out/sim_overlays"
 python scripts/sim_accuracy.py "$out/sim" "$out/sim_detect.csv"
 if [ -d ../shared/data/crdld-rgbd/test/image ]; then
   rownav detect ../shared/data/crdld-rgbd/test/image --out "$out/crdld_test_detect.csv"

@@ -4,8 +4,9 @@
     python scripts/sim_accuracy.py RUN_DIR DETECT.csv
 
 A frame counts as right when the angle is within 5 deg and the bottom point within 25 px
-(scaled to 512 px width) of the ground-truth central row; frames whose ground truth has no
-visible row are left out.
+(scaled to 512 px width) of the ground-truth central row. Frames without a visible row are left
+out; "in the row" also leaves out frames whose row ends in the lower 40 % of the image (the
+robot is then switching rows, and TSM by design reports no row there).
 """
 
 from __future__ import annotations
@@ -18,31 +19,38 @@ from pathlib import Path
 
 def compare(run: Path, detections: Path, width: int = 640, height: int = 480) -> dict:
     gt = {int(r["frame"]): r for r in csv.DictReader(open(run / "gt.csv"))}
-    scale = 512 / width
-    n = ok = 0
-    angle_errs = []
+    counts = {"all": [0, 0], "in_row": [0, 0]}
+    errs = []
     for r in csv.DictReader(open(detections)):
-        i = int(Path(r["image"]).stem.split("_")[-1])
-        g = gt.get(i)
+        if not r["image"].startswith("rgb_"):
+            continue
+        g = gt.get(int(Path(r["image"]).stem.split("_")[-1]))
         if g is None or not g["top_x"]:
             continue
-        n += 1
-        if not r["top_x"]:
-            angle_errs.append(math.inf)
-            continue
-        ga = math.degrees(math.atan2(float(g["bottom_x"]) - float(g["top_x"]), height))
-        da = abs(float(r["angle_deg"]) - ga)
-        db = abs(float(r["bottom_x"]) - float(g["bottom_x"])) * scale
-        angle_errs.append(da)
-        ok += da <= 5 and db <= 25
-    angle_errs.sort()
-    med = angle_errs[len(angle_errs) // 2] if angle_errs else math.nan
-    return {"frames": n, "within_5deg_25px": ok / n if n else math.nan, "median_angle_err_deg": med}
+        ok = False
+        if r["top_x"]:
+            ga = math.degrees(math.atan2(float(g["bottom_x"]) - float(g["top_x"]), height))
+            da = abs(float(r["angle_deg"]) - ga)
+            errs.append(da)
+            ok = da <= 5 and abs(float(r["bottom_x"]) - float(g["bottom_x"])) * 512 / width <= 25
+        in_row = not g["eor_y"] or float(g["eor_y"]) < 0.6 * height
+        for k in ["all"] + (["in_row"] if in_row else []):
+            counts[k][0] += ok
+            counts[k][1] += 1
+    errs.sort()
+    return {
+        "frames": counts["all"][1],
+        "within": counts["all"][0] / max(1, counts["all"][1]),
+        "frames_in_row": counts["in_row"][1],
+        "within_in_row": counts["in_row"][0] / max(1, counts["in_row"][1]),
+        "median_angle_err_deg": errs[len(errs) // 2] if errs else math.nan,
+    }
 
 
 if __name__ == "__main__":
     res = compare(Path(sys.argv[1]), Path(sys.argv[2]))
     print(
-        f"simulated frames: {res['frames']}, within 5 deg / 25 px: {100 * res['within_5deg_25px']:.1f} %, "
+        f"simulated frames with a visible row: {res['frames']}, within 5 deg / 25 px: {100 * res['within']:.1f} %; "
+        f"in the row ({res['frames_in_row']} frames): {100 * res['within_in_row']:.1f} %; "
         f"median angle error {res['median_angle_err_deg']:.2f} deg"
     )
