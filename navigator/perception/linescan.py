@@ -82,13 +82,3 @@ def peak_centre(values: np.ndarray, i: int, rel: float = 0.9) -> float:
         total += w
         moment += k * w
     return lo0 + (moment / total if total > 0 else float(j))
-
-
-def parabolic_peak(values: np.ndarray, i: int) -> float:
-    """Sub-sample position of the peak at index i from its two neighbours."""
-    if 0 < i < len(values) - 1:
-        a, b, c = values[i - 1], values[i], values[i + 1]
-        den = a - 2 * b + c
-        if den < 0:
-            return i + 0.5 * (a - c) / den
-    return float(i)

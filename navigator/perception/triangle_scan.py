@@ -135,12 +135,6 @@ def anchor_candidates(
     return [], 0.0, 0
 
 
-def anchor_scan(mask: np.ndarray, cfg: TsmConfig = TsmConfig(), scale: float = 1.0) -> tuple[float, float, float, int] | None:
-    """(x_A, y_A, support, band index) of the strongest anchor, or None."""
-    cands, y, band = anchor_candidates(mask, cfg, scale, k=1)
-    return (cands[0][0], y, cands[0][1], band) if cands else None
-
-
 def bottom_scan(
     mask: np.ndarray,
     ax: float,
