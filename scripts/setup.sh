@@ -8,7 +8,9 @@ if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
 . .venv/bin/activate
-python -m pip install -q --upgrade pip >/dev/null 2>&1 || true
+# pip here warns about every missing local index folder: keep its real errors only
+pip_quiet() { python -m pip -q "$@" 2> >(grep -v "WARNING: Location" >&2); }
+pip_quiet install --upgrade pip >/dev/null || true
 python -c "import torch, sys; sys.exit(0 if torch.__version__.startswith('2.13.0') else 1)" 2>/dev/null \
-  || python -m pip install -q "torch==2.13.0"
-python -m pip install -q -e ".[dev]"
+  || pip_quiet install "torch==2.13.0"
+pip_quiet install -e ".[dev]"
