@@ -34,6 +34,7 @@ class TsmConfig:
     anchor_candidates: int = 3  # strongest anchor peaks whose line scans compete
     coarse_candidates: int = 128  # bottom points in the coarse pass (over B..C)
     coarse_samples: int = 48  # samples per line in the coarse pass (twice that in the fine passes)
+    coarse_size: int = 256  # the coarse pass runs on the mask downsampled to at most this size
     refine_reach: float = 2.0  # how far (line widths) the refinement looks either side
     refine_passes: int = 1  # alternate refinements of A (with P_r fixed) and P_r after the scan
     vertical_prior: float = 0.25  # sigma (fraction of W) of a Gaussian preference for P below A (0 = off)
@@ -167,23 +168,29 @@ def triangle_scan(mask: np.ndarray, cfg: TsmConfig = TsmConfig()) -> RowLine:
     H, W = m.shape
     if H < 4 or W < 4:
         return RowLine(False, width=W, height=H)
-    cands, ay, band = anchor_candidates(m, cfg, scale, cfg.anchor_candidates)
+    # the coarse stage (anchors, then every (anchor, bottom point) pair) runs on a mask of at
+    # most coarse_size pixels a side; the fine stages below run on the full mask
+    f = max(1, -(-max(H, W) // cfg.coarse_size))
+    c = m if f == 1 else cv2.resize(m, (max(4, W // f), max(4, H // f)), interpolation=cv2.INTER_AREA)
+    ch, cw = c.shape
+    cands, cay, band = anchor_candidates(c, cfg, scale, cfg.anchor_candidates)
     if not cands:
         return RowLine(False, width=W, height=H)
-    n_rows = int(H - 1 - ay) + 1
-    # one coarse pass over every (anchor candidate, bottom point) pair: the best pair is the row
-    axs = np.array([c[0] for c in cands], np.float32)
-    span = np.linspace(-cfg.bottom_range * W, cfg.bottom_range * W, cfg.coarse_candidates, dtype=np.float32)
-    step = float(span[1] - span[0])
-    bxs = (axs[:, None] + span[None, :]).ravel()
-    starts = np.repeat(np.stack([axs, np.full_like(axs, ay)], axis=1), len(span), axis=0)
-    ends = np.stack([bxs, np.full_like(bxs, H - 1)], axis=1)
-    sums = line_sums(m, starts, ends, samples=min(cfg.coarse_samples, n_rows), scale=scale).reshape(len(axs), len(span))
+    axs = np.array([a for a, _ in cands], np.float32)
+    span = np.linspace(-cfg.bottom_range * cw, cfg.bottom_range * cw, cfg.coarse_candidates, dtype=np.float32)
+    starts = np.repeat(np.stack([axs, np.full_like(axs, cay)], axis=1), len(span), axis=0)
+    ends = np.stack([(axs[:, None] + span[None, :]).ravel(), np.full(axs.size * span.size, ch - 1, np.float32)], axis=1)
+    sums = line_sums(c, starts, ends, samples=min(cfg.coarse_samples, int(ch - cay)), scale=scale).reshape(len(axs), len(span))
     if cfg.vertical_prior > 0:
-        sums = sums * np.exp(-0.5 * (span / (cfg.vertical_prior * W)) ** 2)[None, :]
+        sums = sums * np.exp(-0.5 * (span / (cfg.vertical_prior * cw)) ** 2)[None, :]
     k, i = np.unravel_index(int(np.argmax(sums)), sums.shape)
-    ax, support = cands[k]
-    bx = float(axs[k] + span[0] + peak_centre(sums[k], int(i)) * step)
+    support = cands[k][1]
+    sx, sy = W / cw, H / ch
+    ax = (float(axs[k]) + 0.5) * sx - 0.5
+    ay = (cay + 0.5) * sy - 0.5
+    step = float(span[1] - span[0]) * sx
+    bx = (float(axs[k] + span[0]) + peak_centre(sums[k], int(i)) * float(span[1] - span[0]) + 0.5) * sx - 0.5
+    n_rows = int(H - 1 - ay) + 1
     fs = max(0.5, W / 512)  # fine step: half a pixel up to 256 px wide masks, coarser above
     n_fine = min(2 * cfg.coarse_samples, n_rows)
     lw = max(1.0, cfg.line_width * W)
