@@ -39,7 +39,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
         limit=args.limit,
         extra_weight=args.weight or [],
         full_res=not args.half_res_head,
+        input_size=args.input_size,
     )
+    if args.input_size < 64 or args.input_size % 32:
+        raise UsageError("--input-size must be a multiple of 32, at least 64")
     summary = train(cfg)
     print(f"trained {summary['parameters']} parameters on {summary['train_frames']} frames in {summary['minutes']} min -> {cfg.out}")
     return 0
@@ -134,6 +137,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--threads", type=int, default=2)
     t.add_argument("--half-res-head", action="store_true", help="predict at half the input resolution (faster, coarser)")
+    t.add_argument("--input-size", type=int, default=256, help="network input in pixels a side (default 256)")
     t.add_argument("--limit", type=int, default=None, help="use only the first N frames of each folder (smoke runs)")
     t.set_defaults(func=_cmd_train)
     return p

@@ -42,3 +42,17 @@ def test_training_is_reproducible_and_exports_a_usable_model(tiny_set, tmp_path)
 def test_train_rejects_a_folder_without_the_layout(tmp_path, capsys):
     assert main(["train", "--data", str(tmp_path), "--out", str(tmp_path / "o")]) == 2
     assert "expected image/ and label/" in capsys.readouterr().err
+
+
+def test_train_at_another_input_size(tiny_set, tmp_path):
+    out = tmp_path / "small"
+    args = ["train", "--data", str(tiny_set), "--epochs", "1", "--batch-size", "4", "--half-res-head", "--input-size", "128"]
+    assert main(args + ["--val", str(tiny_set), "--out", str(out)]) == 0
+    assert torch.load(out / "rownet.pt", weights_only=True)["input_size"] == 128
+    seg = RowSegmenter(out / "rownet.onnx")
+    assert seg.input_size == 128 and seg(np.zeros((480, 640, 3), np.uint8)).prob.shape == (64, 64)
+
+
+def test_train_rejects_a_bad_input_size(tiny_set, tmp_path, capsys):
+    assert main(["train", "--data", str(tiny_set), "--input-size", "100", "--out", str(tmp_path / "o")]) == 2
+    assert "--input-size" in capsys.readouterr().err

@@ -35,11 +35,12 @@ class TrainConfig:
     val: Path | None = None
     threads: int = 2
     limit: int | None = None
+    input_size: int = INPUT_SIZE  # network input, pixels a side
     extra_weight: list[float] = field(default_factory=list)
 
 
-def load_split(folder: Path, limit: int | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Images (N,S,S,3) uint8 RGB and skeleton labels (N,S,S) uint8 {0,255} at INPUT_SIZE."""
+def load_split(folder: Path, limit: int | None = None, size: int = INPUT_SIZE) -> tuple[np.ndarray, np.ndarray]:
+    """Images (N,S,S,3) uint8 RGB and skeleton labels (N,S,S) uint8 {0,255} at the network input size S."""
     names = list_images(folder / "image")
     if limit:
         names = names[:limit]
@@ -55,8 +56,8 @@ def load_split(folder: Path, limit: int | None = None) -> tuple[np.ndarray, np.n
         lab = cv2.imread(str(label_path), cv2.IMREAD_GRAYSCALE)
         if lab is None:
             continue
-        images.append(cv2.resize(rgb, (INPUT_SIZE, INPUT_SIZE), interpolation=cv2.INTER_AREA))
-        lab = cv2.resize(lab, (INPUT_SIZE, INPUT_SIZE), interpolation=cv2.INTER_LINEAR)
+        images.append(cv2.resize(rgb, (size, size), interpolation=cv2.INTER_AREA))
+        lab = cv2.resize(lab, (size, size), interpolation=cv2.INTER_LINEAR)
         labels.append(np.where(lab >= 128, 255, 0).astype(np.uint8))
     return np.stack(images), np.stack(labels)
 
@@ -128,7 +129,7 @@ def train(cfg: TrainConfig) -> dict:
     t_start = time.time()
     parts, weights = [], []
     for i, folder in enumerate(cfg.data):
-        x, y = load_split(folder, cfg.limit)
+        x, y = load_split(folder, cfg.limit, cfg.input_size)
         w = cfg.extra_weight[i] if i < len(cfg.extra_weight) else 1.0
         parts.append((x, y))
         weights.append(np.full(len(x), w / max(1, len(x)), dtype=np.float64))  # w = the folder's share of draws
@@ -136,7 +137,7 @@ def train(cfg: TrainConfig) -> dict:
     images = np.concatenate([p[0] for p in parts])
     labels = np.concatenate([p[1] for p in parts])
     sample_w = np.concatenate(weights)
-    val = load_split(cfg.val, cfg.limit) if cfg.val else None
+    val = load_split(cfg.val, cfg.limit, cfg.input_size) if cfg.val else None
 
     model = RowUNet(cfg.widths, full_res=cfg.full_res)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=1e-4)
@@ -188,8 +189,9 @@ def train(cfg: TrainConfig) -> dict:
 
     cfg.out.mkdir(parents=True, exist_ok=True)
     model.eval()
-    torch.save({"widths": list(cfg.widths), "full_res": cfg.full_res, "state_dict": model.state_dict()}, cfg.out / "rownet.pt")
-    export_onnx(model, cfg.out / "rownet.onnx")
+    checkpoint = {"widths": list(cfg.widths), "full_res": cfg.full_res, "input_size": cfg.input_size, "state_dict": model.state_dict()}
+    torch.save(checkpoint, cfg.out / "rownet.pt")
+    export_onnx(model, cfg.out / "rownet.onnx", cfg.input_size)
     summary = {
         "config": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items()},
         "parameters": count_parameters(model),
