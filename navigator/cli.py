@@ -24,6 +24,8 @@ def _cmd_train(args: argparse.Namespace) -> int:
             raise UsageError("no training data: pass --data DIR (CRDLD layout) or put the dataset at ../shared/data/crdld-rgbd")
         data = [root / "train"]
         val = val or root / "test"
+    if args.input_size < 64 or args.input_size % 32:  # the stem and four poolings halve it five times
+        raise UsageError("--input-size must be a multiple of 32, at least 64")
     for d in data + ([val] if val else []):
         if not (d / "image").is_dir() or not (d / "label").is_dir():
             raise UsageError(f"{d}: expected image/ and label/ folders (CRDLD layout)")
@@ -41,8 +43,6 @@ def _cmd_train(args: argparse.Namespace) -> int:
         full_res=not args.half_res_head,
         input_size=args.input_size,
     )
-    if args.input_size < 64 or args.input_size % 32:
-        raise UsageError("--input-size must be a multiple of 32, at least 64")
     summary = train(cfg)
     print(f"trained {summary['parameters']} parameters on {summary['train_frames']} frames in {summary['minutes']} min -> {cfg.out}")
     return 0
