@@ -38,3 +38,76 @@ class CameraIntrinsics:
         p = np.asarray(points, dtype=np.float64)
         z = np.where(p[:, 2] > 1e-6, p[:, 2], np.nan)
         return np.stack([self.fx * p[:, 0] / z + self.cx, self.fy * p[:, 1] / z + self.cy], axis=1)
+
+
+@dataclass(frozen=True)
+class CameraMount:
+    """Camera pose on the robot (robot frame: x forward, y left, z up, origin at the centre
+    on the ground): ahead of the centre, at a height, pitched down."""
+
+    forward: float = 0.28
+    lateral: float = 0.0
+    height: float = 0.75
+    pitch_deg: float = 17.0
+
+    def ray(self, k: CameraIntrinsics, u: float, v: float) -> np.ndarray:
+        """Robot-frame direction of pixel (u, v)'s ray (optical z component scaled to 1)."""
+        p = math.radians(self.pitch_deg)
+        z_c = np.array([math.cos(p), 0.0, -math.sin(p)])
+        x_c = np.array([0.0, -1.0, 0.0])
+        y_c = np.cross(z_c, x_c)
+        return (u - k.cx) / k.fx * x_c + (v - k.cy) / k.fy * y_c + z_c
+
+    def ground_point(self, k: CameraIntrinsics, u: float, v: float) -> tuple[float, float] | None:
+        """Where pixel (u, v)'s ray meets flat ground, robot frame (forward, left) metres;
+        None at or above the horizon."""
+        d = self.ray(k, u, v)
+        if d[2] > -1e-6:
+            return None
+        t = self.height / -d[2]
+        return float(self.forward + t * d[0]), float(self.lateral + t * d[1])
+
+    def to_robot(self, point_optical: tuple[float, float, float] | np.ndarray) -> tuple[float, float, float]:
+        """A camera optical-frame point (x right, y down, z forward) -> robot frame (x, y, z)."""
+        p = math.radians(self.pitch_deg)
+        z_c = np.array([math.cos(p), 0.0, -math.sin(p)])
+        x_c = np.array([0.0, -1.0, 0.0])
+        y_c = np.cross(z_c, x_c)
+        q = np.asarray(point_optical, dtype=np.float64)
+        r = q[0] * x_c + q[1] * y_c + q[2] * z_c
+        return float(r[0] + self.forward), float(r[1] + self.lateral), float(r[2] + self.height)
+
+
+@dataclass(frozen=True)
+class RowPose:
+    """The robot relative to a row line on the ground."""
+
+    heading_error: float  # rad, robot yaw minus the row's direction (positive: robot turned left of the row)
+    lateral_offset: float  # m, signed distance of the robot centre from the row (positive: robot left of it)
+
+
+def row_pose_from_image_line(
+    k: CameraIntrinsics, mount: CameraMount, top_x: float, bottom_x: float, near_v: float | None = None, far_v: float | None = None
+) -> RowPose | None:
+    """Project an image line (x = top_x at y = 0 to bottom_x at y = H-1, in k's pixels) onto the
+    ground and return the robot's pose relative to it; None if the line does not reach the ground."""
+    H = k.height
+    near_v = H - 1.0 if near_v is None else near_v
+    horizon = k.cy - k.fy * math.tan(math.radians(mount.pitch_deg))
+    far_v = max(horizon + 0.25 * (H - 1 - horizon), 0.45 * H) if far_v is None else far_v
+
+    def x_at(v: float) -> float:
+        return top_x + (bottom_x - top_x) * v / (H - 1)
+
+    g_near = mount.ground_point(k, x_at(near_v), near_v)
+    g_far = mount.ground_point(k, x_at(far_v), far_v)
+    if g_near is None or g_far is None:
+        return None
+    dx, dy = g_far[0] - g_near[0], g_far[1] - g_near[1]
+    n = math.hypot(dx, dy)
+    if n < 1e-6:
+        return None
+    heading_error = -math.atan2(dy, dx)
+    # left normal of the row direction; the robot centre (origin) relative to the line
+    lateral = (-g_near[0] * (-dy / n)) + (-g_near[1] * (dx / n))
+    return RowPose(heading_error, lateral)

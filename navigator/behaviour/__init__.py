@@ -1,0 +1,1 @@
+"""Behaviours: the seven-state row switching manoeuvre and the field-scale loop around it."""

@@ -1,0 +1,1 @@
+"""Controllers: PID and image-based visual servoing along a crop row."""

@@ -9,7 +9,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from navigator.geometry import CameraIntrinsics
+from navigator.geometry import CameraIntrinsics, CameraMount
 
 
 @dataclass(frozen=True)
@@ -70,6 +70,11 @@ class Clock(Protocol):
 class Camera(Protocol):
     @property
     def intrinsics(self) -> CameraIntrinsics: ...
+
+    @property
+    def mount(self) -> CameraMount:
+        """Where the camera sits on the robot (the extrinsic calibration)."""
+        ...
 
     def capture(self) -> CameraFrame: ...
 

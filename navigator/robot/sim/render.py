@@ -16,22 +16,12 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from navigator.geometry import CameraIntrinsics
+from navigator.geometry import CameraIntrinsics, CameraMount
 from navigator.robot.protocols import Pose2D
 from navigator.robot.sim.field import Field
 
 TEXEL = 0.004  # m per soil texture pixel
 TEX_SIZE = 1024
-
-
-@dataclass(frozen=True)
-class CameraMount:
-    """Camera pose on the robot: ahead of the centre, at a height, pitched down (Q2)."""
-
-    forward: float = 0.28
-    lateral: float = 0.0
-    height: float = 0.75
-    pitch_deg: float = 17.0
 
 
 def default_intrinsics(width: int = 640, height: int = 480) -> CameraIntrinsics:

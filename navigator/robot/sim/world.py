@@ -8,11 +8,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from navigator.clock import SimClock
-from navigator.geometry import CameraIntrinsics
+from navigator.geometry import CameraIntrinsics, CameraMount
 from navigator.robot.protocols import CameraFrame, OdometryReading, Pose2D, VelocityCommand
 from navigator.robot.sim.field import Field, FieldConfig, generate_field
 from navigator.robot.sim.kinematics import RobotConfig, SkidSteerRobot, SlipConfig
-from navigator.robot.sim.render import CameraMount, FieldRenderer, RenderedFrame, default_intrinsics
+from navigator.robot.sim.render import FieldRenderer, RenderedFrame, default_intrinsics
 
 
 @dataclass
@@ -96,6 +96,10 @@ class SimCamera:
     @property
     def intrinsics(self) -> CameraIntrinsics:
         return self.world.renderer.k
+
+    @property
+    def mount(self) -> CameraMount:
+        return self.world.renderer.mount
 
     def capture(self) -> CameraFrame:
         idx = self.world.frame_index

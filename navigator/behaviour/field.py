@@ -1,0 +1,357 @@
+"""The field-scale automation: row following and row switching alternate until the last row.
+
+Per step it takes the fused pose and, when it asked for one, the camera frame with its
+detection; it returns the velocity command and what it wants next. Everything that needs
+the image (EOR distance, the row frame, R in the odometry frame, similarity) is computed here
+from the detection and handed to the plain state machines as numbers.
+
+- The end of a row is confirmed only when the EOR persists over several frames at one place
+  on the ground (odometry plus the EOR line's ground distance), and, once the first row's
+  length is known, when it agrees with it: an EOR well short of the known length is doubted
+  (a gap): the robot slows down and must see it hold over a further stretch of travel.
+- The initial turning direction is voted over the first row's frames (O_F per frame); the
+  last row is the one whose frames show the field edge on the side of the next turn. A
+  user-given direction and row count override both.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from navigator.behaviour.row_switching import RowSwitchConfig, RowSwitcher, RowSwitchState, SwitchInput, SwitchPlan
+from navigator.control.row_following import RowFollower, RowFollowingConfig
+from navigator.geometry import CameraIntrinsics, CameraMount, row_pose_from_image_line
+from navigator.perception.pipeline import Detection
+from navigator.perception.reentry import reentry_point
+from navigator.robot.protocols import CameraFrame, Pose2D, VelocityCommand, wrap_angle
+
+
+class Similarity(Protocol):
+    def set_reference(self, rgb: np.ndarray, eor_y: float | None = None) -> int: ...
+
+    def score(self, rgb: np.ndarray): ...  # -> object with .score
+
+
+@dataclass(frozen=True)
+class FieldNavigationConfig:
+    follow: RowFollowingConfig = field(default_factory=RowFollowingConfig)
+    switch: RowSwitchConfig = field(default_factory=RowSwitchConfig)
+    initial_turn: str = "auto"  # "auto" (O_F), "left" or "right"
+    rows: int | None = None  # rows to cover; None: stop at the row O_F marks as the last
+    eor_trigger: float = 2.8  # m from the robot centre to the EOR at which the switch starts
+    eor_window: int = 8  # frames in the EOR vote
+    eor_confirm: int = 5  # of which this many must agree
+    eor_tolerance: float = 0.3  # m: agreeing EOR estimates lie this close to their median
+    gap_margin: float = 0.15  # an EOR short of the known row length by more than this share is doubted
+    doubt_speed: float = 0.15
+    doubt_travel: float = 1.0  # m a doubted EOR must hold over before it is believed
+    vote_min_frames: int = 5
+    vote_share: float = 0.5  # share of the row's frames that must agree on a turn / the edge
+    row_estimate_frames: int = 30  # frames in the running estimate of the row's direction
+
+
+def opposite(side: str) -> str:
+    return {"left": "right", "right": "left"}[side]
+
+
+@dataclass
+class FieldStatus:
+    """What the automation reports each step (the navigator folds it into its state)."""
+
+    behaviour: str = "row_following"  # row_following, row_switching, done, failed
+    fsm_state: str | None = None
+    row_index: int = 0
+    direction: str | None = None  # the next turn
+    direction_source: str | None = None  # "O_F" or "user"
+    eor_distance: float | None = None
+    eor_doubted: bool = False
+    d_r: float | None = None
+    reentry_px: tuple[float, float] | None = None
+    similarity: float | None = None
+    follow_status: str | None = None
+    votes: dict[str, int] = field(default_factory=dict)
+    row_length: float | None = None
+
+
+@dataclass(frozen=True)
+class FieldOutput:
+    cmd: VelocityCommand
+    needs_frame: bool
+    events: list[str]
+    outcome: str | None = None  # None while running, "done" or "failed: <cause>"
+
+
+class FieldNavigator:
+    def __init__(
+        self,
+        intrinsics: CameraIntrinsics,
+        mount: CameraMount,
+        config: FieldNavigationConfig = FieldNavigationConfig(),
+        similarity: Similarity | None = None,
+    ) -> None:
+        if config.initial_turn not in ("auto", "left", "right"):
+            raise ValueError("initial_turn must be auto, left or right")
+        self.k = intrinsics
+        self.mount = mount
+        self.config = config
+        if similarity is None:
+            from navigator.perception.similarity import SiftSimilarity
+
+            similarity = SiftSimilarity()
+        self.similarity = similarity
+        self.follower = RowFollower(config.follow)
+        self.status = FieldStatus()
+        self.switcher: RowSwitcher | None = None
+        self.switches: list[RowSwitcher] = []
+        self.outcome: str | None = None
+        self.first_side: str | None = None if config.initial_turn == "auto" else config.initial_turn
+        if self.first_side:
+            self.status.direction, self.status.direction_source = self.first_side, "user"
+        self.row_start: tuple[float, float] | None = None
+        self.row_length: float | None = None
+        bottom = mount.ground_point(intrinsics, (intrinsics.width - 1) / 2, intrinsics.height - 1)
+        self.bottom_view = bottom[0] if bottom else 1.0
+        self._new_row()
+
+    # -- per-row bookkeeping ---------------------------------------------------------------
+    def _new_row(self) -> None:
+        self._row_samples: deque[tuple[float, float, float]] = deque(maxlen=self.config.row_estimate_frames)
+        self._eor: deque[float | None] = deque(maxlen=self.config.eor_window)
+        self._doubt_since: float | None = None
+        self._turn_votes = {"left": 0, "right": 0, "none": 0}
+        self._frames_with_row = 0
+        self.follower.reset()
+
+    def on_resume(self) -> None:
+        """After a takeover the robot may have moved: row following picks the row up afresh
+        and the EOR vote starts over; a manoeuvre continues from its state."""
+        self.follower.reset()
+        self._eor.clear()
+        self._doubt_since = None
+
+    def side_for_row(self, row_index: int) -> str | None:
+        if self.first_side is None:
+            return None
+        return self.first_side if row_index % 2 == 0 else opposite(self.first_side)
+
+    # -- geometry from the image ------------------------------------------------------------
+    def _row_frame(self) -> tuple[float, tuple[float, float]] | None:
+        """(row heading, a point on the row line) from the recent row-pose samples."""
+        if not self._row_samples:
+            return None
+        s = np.array(self._row_samples)
+        ref = s[-1, 0]
+        headings = ref + np.array([wrap_angle(h - ref) for h in s[:, 0]])
+        h = wrap_angle(float(np.median(headings)))
+        return h, (float(s[-1, 1]), float(s[-1, 2]))
+
+    def _along(self, p: Pose2D, heading: float) -> float:
+        if self.row_start is None:
+            return 0.0
+        return (p.x - self.row_start[0]) * math.cos(heading) + (p.y - self.row_start[1]) * math.sin(heading)
+
+    def _observe_row(self, pose: Pose2D, det: Detection) -> None:
+        ln = det.line
+        rp = row_pose_from_image_line(self.k.scaled(det.width, det.height), self.mount, ln.top_x, ln.bottom_x)
+        if rp is None:
+            return
+        heading = wrap_angle(pose.yaw - rp.heading_error)
+        nx, ny = -math.sin(heading), math.cos(heading)
+        self._row_samples.append((heading, pose.x - rp.lateral_offset * nx, pose.y - rp.lateral_offset * ny))
+
+    def _eor_distance(self, det: Detection) -> float | None:
+        if not (det.line.found and det.eor.found and det.eor.y is not None):
+            return None
+        k = self.k.scaled(det.width, det.height)
+        g = self.mount.ground_point(k, det.line.x_at(det.eor.y), det.eor.y)
+        return None if g is None else g[0]
+
+    # -- the step ----------------------------------------------------------------------------
+    def step(self, dt: float, pose: Pose2D, frame: CameraFrame | None, det: Detection | None) -> FieldOutput:
+        if self.outcome is not None:
+            return FieldOutput(VelocityCommand.stop(), False, [], self.outcome)
+        if self.switcher is not None:
+            return self._step_switching(dt, pose, frame, det)
+        return self._step_following(dt, pose, frame, det)
+
+    def _step_following(self, dt: float, pose: Pose2D, frame: CameraFrame | None, det: Detection | None) -> FieldOutput:
+        c, st = self.config, self.status
+        st.behaviour, st.fsm_state = "row_following", None
+        events: list[str] = []
+        if self.row_start is None:
+            self.row_start = (pose.x, pose.y)
+        line = det.line if det is not None else None
+        trusted = det is not None and self.follower.plausible(det.line)
+        if trusted:
+            self._observe_row(pose, det)
+            self._frames_with_row += 1
+            self._turn_votes[det.turn.turn] = self._turn_votes.get(det.turn.turn, 0) + 1
+        st.votes = dict(self._turn_votes)
+        frame_row = self._row_frame()
+        heading = frame_row[0] if frame_row else pose.yaw
+        along = self._along(pose, heading)
+        # end of row: a vote over recent frames of where on the ground the row ends
+        speed = None
+        dist = self._eor_distance(det) if trusted else None
+        if det is not None:
+            self._eor.append(None if dist is None else along + dist)
+        st.eor_distance = dist
+        ends = [e for e in self._eor if e is not None]
+        confirmed_end: float | None = None
+        if len(ends) >= c.eor_confirm:
+            med = float(np.median(ends))
+            agree = [e for e in ends if abs(e - med) <= c.eor_tolerance]
+            if len(agree) >= c.eor_confirm:
+                confirmed_end = float(np.median(agree))
+        st.eor_doubted = False
+        if confirmed_end is not None and self.row_length is not None and confirmed_end < self.row_length * (1 - c.gap_margin):
+            st.eor_doubted = True
+            if self._doubt_since is None:
+                self._doubt_since = along
+                events.append(f"EOR {confirmed_end - along:.1f} m ahead doubted: rows are {self.row_length:.1f} m (a gap?)")
+            speed = c.doubt_speed
+            if along - self._doubt_since < c.doubt_travel:
+                confirmed_end = None
+        elif confirmed_end is None and self._doubt_since is not None:
+            self._doubt_since = None
+            events.append("the doubted EOR was a gap: row goes on")
+        out = self.follower.update(line, dt, speed)
+        st.follow_status = out.status
+        if confirmed_end is not None and confirmed_end - along <= c.eor_trigger:
+            return self._start_switch(pose, frame, det, confirmed_end, heading, frame_row, events)
+        if out.status == "lost":
+            return self._fail(f"row lost at {along:.1f} m into row {self.status.row_index + 1}", events)
+        return FieldOutput(out.cmd, True, events)
+
+    def _decide_direction(self) -> str | None:
+        v, c = self._turn_votes, self.config
+        n = max(1, self._frames_with_row)
+        for side in ("left", "right"):
+            if v.get(side, 0) >= max(c.vote_min_frames, c.vote_share * n) and v.get(opposite(side), 0) <= v.get(side, 0) / 4:
+                return side
+        return None
+
+    def _is_last_row(self, side: str) -> bool:
+        c, idx = self.config, self.status.row_index
+        if c.rows is not None:
+            return idx >= c.rows - 1
+        if idx == 0:
+            return False
+        # the edge is on the side the robot would turn to: O_F says turn the other way
+        n = max(1, self._frames_with_row)
+        edge_votes = self._turn_votes.get(opposite(side), 0)
+        return edge_votes >= max(c.vote_min_frames, c.vote_share * n)
+
+    def _start_switch(self, pose, frame, det, end_along, heading, frame_row, events) -> FieldOutput:
+        st, c = self.status, self.config
+        if self.first_side is None:
+            self.first_side = self._decide_direction()
+            if self.first_side is None:
+                v = self._turn_votes
+                return self._fail(
+                    f"turn direction unknown: O_F saw no field edge in the first row (left {v.get('left', 0)}, "
+                    f"right {v.get('right', 0)}, none {v.get('none', 0)} frames); give the direction",
+                    events,
+                )
+            st.direction_source = "O_F"
+            events.append(f"initial turn {self.first_side} (O_F, {self._turn_votes[self.first_side]}/{self._frames_with_row} frames)")
+        side = self.side_for_row(st.row_index)
+        assert side is not None
+        finish = self._is_last_row(side)
+        if self.row_length is None:
+            self.row_length = end_along
+            st.row_length = end_along
+        origin = frame_row[1] if frame_row else (pose.x, pose.y)
+        # along-row coordinates of the switch are measured from the row-line point nearest the start line
+        start = self.row_start or (pose.x, pose.y)
+        u = (math.cos(heading), math.sin(heading))
+        lat_start = (start[0] - origin[0]) * u[0] + (start[1] - origin[1]) * u[1]
+        origin = (origin[0] + lat_start * u[0], origin[1] + lat_start * u[1])
+        prior = [s.d_r for s in self.switches if s.d_r is not None and s.state is RowSwitchState.DONE]
+        plan = SwitchPlan(
+            side=side,
+            row_heading=heading,
+            origin=origin,
+            eor_along=end_along,
+            bottom_view=self.bottom_view,
+            finish=finish,
+            fallback_dr=float(np.median(prior)) if prior else None,
+        )
+        self.switcher = RowSwitcher(plan, c.switch)
+        dist = end_along - self._along(pose, heading)
+        events.append(f"EOR at {dist:.1f} m: {'last row' if finish else 'switching ' + side}")
+        if frame is not None and det is not None and det.eor.y is not None:
+            self.similarity.set_reference(frame.rgb, det.eor.y * frame.rgb.shape[0] / det.height)
+        st.direction = side
+        return self._step_switching(0.0, pose, frame, det, events)
+
+    def _reentry_odom(self, pose: Pose2D, frame: CameraFrame | None, det: Detection | None, side: str):
+        st = self.status
+        if frame is None or det is None or det.mask is None or det.mask_line is None or not det.eor.found:
+            return None
+        mh, mw = det.mask.shape[:2]
+        eor_mask = (det.eor.y + 0.5) * mh / det.height - 0.5
+        r = reentry_point(det.mask, det.mask_line, eor_mask, side, frame.depth, frame.intrinsics)
+        if not r.found or r.point_3d is None:
+            return None
+        st.reentry_px = ((r.x + 0.5) * det.width / mw - 0.5, (r.y + 0.5) * det.height / mh - 0.5)
+        fx, fy, _ = self.mount.to_robot(r.point_3d)
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        return (pose.x + c * fx - s * fy, pose.y + s * fx + c * fy)
+
+    def _step_switching(self, dt, pose, frame, det, events: list[str] | None = None) -> FieldOutput:
+        sw, st = self.switcher, self.status
+        assert sw is not None
+        events = events or []
+        st.behaviour = "row_switching"
+        row_found = det is not None and det.line.found
+        steer = None
+        if sw.state in (RowSwitchState.A_EOR_DETECTED, RowSwitchState.B_EXIT_ROW, RowSwitchState.G_REENTER) and det is not None:
+            if dt > 0:
+                fo = self.follower.update(det.line, dt, self.config.switch.exit_speed)
+                steer = fo.cmd.angular if fo.status == "tracking" else None
+        reentry = self._reentry_odom(pose, frame, det, sw.plan.side) if "reentry" in sw.needs else None
+        sim = None
+        if "similarity" in sw.needs and frame is not None and sw.state is RowSwitchState.B_EXIT_ROW:
+            sim = float(self.similarity.score(frame.rgb).score)
+            st.similarity = sim
+        before = sw.state
+        out = sw.step(SwitchInput(dt, pose, row_found, steer, reentry, sim))
+        st.fsm_state = sw.state.value if sw.active else None
+        st.d_r = sw.d_r
+        if out.event:
+            events.append(out.event)
+        if sw.state is RowSwitchState.G_REENTER and before is not RowSwitchState.G_REENTER:
+            self.follower.reset()
+        if sw.state is RowSwitchState.FAILED:
+            self.switches.append(sw)
+            self.switcher = None
+            return self._fail(sw.failure or "row switch failed", events)
+        if sw.state is RowSwitchState.DONE:
+            self.switches.append(sw)
+            self.switcher = None
+            if sw.plan.finish:
+                self.outcome = "done"
+                st.behaviour, st.fsm_state = "done", None
+                return FieldOutput(VelocityCommand.stop(), False, events + [f"row {st.row_index + 1} done"], "done")
+            events.append(f"row {st.row_index + 1} done")
+            st.row_index += 1
+            # the next row starts on the line where the last one ended
+            h = sw.plan.row_heading
+            e = sw.plan.eor_along
+            self.row_start = (sw.plan.origin[0] + e * math.cos(h), sw.plan.origin[1] + e * math.sin(h))
+            self._new_row()
+            st.direction = self.side_for_row(st.row_index)
+            st.behaviour, st.eor_distance, st.similarity, st.reentry_px = "row_following", None, None, None
+            return FieldOutput(out.cmd, True, events)
+        return FieldOutput(out.cmd, bool(sw.needs & {"frame"}), events)
+
+    def _fail(self, cause: str, events: list[str]) -> FieldOutput:
+        self.outcome = f"failed: {cause}"
+        self.status.behaviour = "failed"
+        return FieldOutput(VelocityCommand.stop(), False, events + [cause], self.outcome)

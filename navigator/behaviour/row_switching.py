@@ -1,0 +1,329 @@
+"""Row switching: the paper's seven-state manoeuvre as a plain state machine.
+
+Each state is named after the position the robot is driving to (the paper's A...G) and is
+active while the robot works towards it:
+
+    A_EOR_DETECTED    EOR confirmed: find the re-entry point R of the next row (mask + depth,
+                      done by the caller, given here as a point in the odometry frame) and
+                      with it d_r; keep following the row meanwhile            -> B
+    B_EXIT_ROW        drive on until the SIFT similarity to the reference image (the ground
+                      below the EOR line at A) drops, then the camera's blind zone on
+                      odometry: the robot's front is at the EOR                -> C
+    C_ENTER_HEADLAND  drive the robot's length on odometry                     -> D (-> DONE on the last row)
+    D_TURN_1          turn 90° towards the next row                            -> E
+    E_CROSS           drive until the robot is d_r across from the row it left: the sideways
+                      shift of the turns and of C is in the odometry and counts -> F
+    F_TURN_2          turn 90° to face the next row (fused IMU heading)        -> G
+    G_REENTER         row following enters the row; done once the row has been seen on
+                      several frames and the robot is inside the row            -> DONE
+
+Headings are fused (odometry + IMU); the current row's direction and a point on its centre
+line, estimated from the TSM line during row following, define a row frame in which every
+target is set: the heading correction at A (the paper's proposed fix) is to steer every
+later state against that row frame, not against the robot's heading at A. Every state has a
+timeout and a named failure; a failure ends in FAILED with its cause, never a loop.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import Enum
+
+from navigator.robot.protocols import Pose2D, VelocityCommand, wrap_angle
+
+
+class RowSwitchState(str, Enum):
+    A_EOR_DETECTED = "A"
+    B_EXIT_ROW = "B"
+    C_ENTER_HEADLAND = "C"
+    D_TURN_1 = "D"
+    E_CROSS = "E"
+    F_TURN_2 = "F"
+    G_REENTER = "G"
+    DONE = "done"
+    FAILED = "failed"
+
+
+ACTIVE_STATES = [s for s in RowSwitchState if s not in (RowSwitchState.DONE, RowSwitchState.FAILED)]
+
+
+@dataclass(frozen=True)
+class RowSwitchConfig:
+    robot_length: float = 0.526  # L_R, Hexman Mark-1
+    clearance: float = 0.2  # m beyond L_R in C, so that turning on the spot keeps the wheels off the last plants
+    exit_speed: float = 0.2  # A -> B -> C
+    cross_speed: float = 0.2  # D -> E
+    reentry_speed: float = 0.2  # F -> G
+    similarity_threshold: float = 0.15  # B: the score below which the reference ground has left the view
+    similarity_min_progress: float = 0.9  # a drop before this share of the expected distance is not believed
+    similarity_max_extra: float = 0.3  # m past the expected drop point without a drop: odometry takes over
+    turn_rate: float = 0.6  # rad/s at most in D and F
+    turn_gain: float = 2.0  # rad/s per rad of heading error
+    turn_min_rate: float = 0.05  # rad/s: keeps the last degree moving
+    turn_tolerance_deg: float = 0.75
+    heading_gain: float = 1.5  # straight legs: rad/s per rad of heading error
+    lateral_gain: float = 1.5  # straight legs along the row frame: rad of heading per m of lateral error
+    reentry_frames: int = 6  # A: frames to look for R before using the fallback d_r
+    dr_range: tuple[float, float] = (0.25, 1.6)  # plausible d_r, m
+    row_frames: int = 3  # G: frames in a row with the row found
+    inside: float = 0.3  # G: m inside the row (past the EOR line) to count as entered
+    reentry_search: float = 3.0  # G: m driven without finding the row before giving up
+    timeouts: dict[str, float] = field(
+        default_factory=lambda: {"A": 6.0, "B": 30.0, "C": 15.0, "D": 15.0, "E": 25.0, "F": 15.0, "G": 30.0}
+    )
+
+
+@dataclass(frozen=True)
+class SwitchPlan:
+    """What the field behaviour knows when the EOR is confirmed (state A)."""
+
+    side: str  # "left" or "right": the turn towards the next row
+    row_heading: float  # odometry-frame direction of travel along the current row, rad
+    origin: tuple[float, float]  # a point on the current row's centre line, odometry frame
+    eor_along: float  # along-row coordinate (from origin) of the row's end
+    bottom_view: float  # m from the robot centre to the ground at the image's bottom edge
+    finish: bool = False  # last row: exit into the headland and stop
+    fallback_dr: float | None = None  # d_r when no re-entry point is found (e.g. previous rows')
+
+
+@dataclass(frozen=True)
+class SwitchInput:
+    dt: float  # seconds of automation time since the last step
+    pose: Pose2D  # odometry position with the fused heading
+    row_found: bool = False  # this step's frame shows the row ahead (TSM)
+    steer: float | None = None  # ω the row follower proposes, when it tracks a row
+    reentry: tuple[float, float] | None = None  # R of this frame in the odometry frame (state A)
+    similarity: float | None = None  # this frame's score against the reference (state B)
+
+
+@dataclass(frozen=True)
+class SwitchOutput:
+    cmd: VelocityCommand
+    state: RowSwitchState
+    event: str | None = None
+    failure: str | None = None
+
+
+class RowSwitcher:
+    """One row switch (or the last row's exit). ``needs`` says what the next step's input
+    should carry; the caller computes it from the camera frame."""
+
+    def __init__(self, plan: SwitchPlan, config: RowSwitchConfig = RowSwitchConfig()) -> None:
+        if plan.side not in ("left", "right"):
+            raise ValueError("side must be 'left' or 'right'")
+        self.plan = plan
+        self.config = config
+        self.sign = 1.0 if plan.side == "left" else -1.0
+        self.state = RowSwitchState.A_EOR_DETECTED
+        self.state_time = 0.0
+        self.d_r: float | None = None
+        self.reentry_point: tuple[float, float] | None = None
+        self.last_similarity: float | None = None
+        self.failure: str | None = None
+        self.transitions: list[tuple[RowSwitchState, Pose2D]] = []
+        self._a_frames = 0
+        self._drop_along: float | None = None
+        self._leg_start: Pose2D | None = None
+        self._start_along: float | None = None
+        self._rows_seen = 0
+        self._g_start_along: float | None = None
+        h = plan.row_heading
+        self._u = (math.cos(h), math.sin(h))
+        self._n = (-math.sin(h), math.cos(h))
+
+    # -- row frame -------------------------------------------------------------------------
+    def along(self, p: Pose2D) -> float:
+        return (p.x - self.plan.origin[0]) * self._u[0] + (p.y - self.plan.origin[1]) * self._u[1]
+
+    def lateral(self, p: Pose2D) -> float:
+        """Signed distance left of the current row's centre line."""
+        return (p.x - self.plan.origin[0]) * self._n[0] + (p.y - self.plan.origin[1]) * self._n[1]
+
+    @property
+    def expected_drop_along(self) -> float:
+        """Where the robot centre is when the EOR leaves the bottom of the image."""
+        return self.plan.eor_along - self.plan.bottom_view
+
+    @property
+    def needs(self) -> set[str]:
+        s = self.state
+        if s is RowSwitchState.A_EOR_DETECTED:
+            return {"frame", "reentry"}
+        if s is RowSwitchState.B_EXIT_ROW:
+            return {"frame", "similarity"} if self._drop_along is None else set()
+        if s is RowSwitchState.G_REENTER:
+            return {"frame"}
+        return set()
+
+    @property
+    def active(self) -> bool:
+        return self.state not in (RowSwitchState.DONE, RowSwitchState.FAILED)
+
+    # -- control helpers -------------------------------------------------------------------
+    def _hold_line(self, pose: Pose2D, heading: float, lateral_target: float, v: float) -> VelocityCommand:
+        """Drive along a line of the row frame (direction ``heading``, lateral position
+        ``lateral_target``), steering against heading and lateral error."""
+        c = self.config
+        forward = math.cos(wrap_angle(heading - self.plan.row_heading))  # +1 along the row, -1 against it
+        lat_err = self.lateral(pose) - lateral_target
+        correction = max(-0.35, min(0.35, c.lateral_gain * lat_err)) * forward
+        err = wrap_angle(heading - correction - pose.yaw)
+        w = max(-0.5, min(0.5, c.heading_gain * err))
+        return VelocityCommand(v, w)
+
+    def _hold_heading(self, pose: Pose2D, heading: float, v: float) -> VelocityCommand:
+        err = wrap_angle(heading - pose.yaw)
+        return VelocityCommand(v, max(-0.5, min(0.5, self.config.heading_gain * err)))
+
+    def _turn(self, pose: Pose2D, target: float) -> tuple[VelocityCommand, bool]:
+        c = self.config
+        err = wrap_angle(target - pose.yaw)
+        if abs(err) < math.radians(c.turn_tolerance_deg):
+            return VelocityCommand.stop(), True
+        w = max(-c.turn_rate, min(c.turn_rate, c.turn_gain * err))
+        if abs(w) < c.turn_min_rate:
+            w = math.copysign(c.turn_min_rate, err)
+        return VelocityCommand(0.0, w), False
+
+    def _enter(self, state: RowSwitchState, pose: Pose2D) -> None:
+        self.transitions.append((self.state, pose))
+        self.state = state
+        self.state_time = 0.0
+        self._leg_start = pose
+
+    def _fail(self, pose: Pose2D, cause: str) -> SwitchOutput:
+        self.failure = cause
+        self.transitions.append((self.state, pose))
+        self.state = RowSwitchState.FAILED
+        return SwitchOutput(VelocityCommand.stop(), self.state, cause, cause)
+
+    # -- the machine -------------------------------------------------------------------------
+    def step(self, inp: SwitchInput) -> SwitchOutput:
+        if not self.active:
+            return SwitchOutput(VelocityCommand.stop(), self.state, None, self.failure)
+        c, p = self.config, inp.pose
+        self.state_time += inp.dt
+        limit = c.timeouts.get(self.state.value)
+        if limit is not None and self.state_time > limit:
+            return self._fail(p, f"row switch {self.state.value}: timed out after {limit:.0f} s")
+        handlers = {
+            RowSwitchState.A_EOR_DETECTED: self._find_reentry,
+            RowSwitchState.B_EXIT_ROW: self._exit_row,
+            RowSwitchState.C_ENTER_HEADLAND: self._enter_headland,
+            RowSwitchState.D_TURN_1: self._turn_1,
+            RowSwitchState.E_CROSS: self._cross,
+            RowSwitchState.F_TURN_2: self._turn_2,
+            RowSwitchState.G_REENTER: self._reenter,
+        }
+        return handlers[self.state](inp)
+
+    def _follow_or_hold(self, inp: SwitchInput, v: float) -> VelocityCommand:
+        if inp.steer is not None and inp.row_found:
+            return VelocityCommand(v, inp.steer)
+        return self._hold_line(inp.pose, self.plan.row_heading, 0.0, v)
+
+    def _find_reentry(self, inp: SwitchInput) -> SwitchOutput:
+        c, p = self.config, inp.pose
+        if self._start_along is None:
+            self._start_along = self.along(p)
+        if self.plan.finish:
+            self._enter(RowSwitchState.B_EXIT_ROW, p)
+            return SwitchOutput(self._follow_or_hold(inp, c.exit_speed), self.state, "last row: leaving it for the headland")
+        event = None
+        if inp.reentry is not None:
+            self._a_frames += 1
+            d_r = self.sign * ((inp.reentry[0] - self.plan.origin[0]) * self._n[0] + (inp.reentry[1] - self.plan.origin[1]) * self._n[1])
+            if c.dr_range[0] <= d_r <= c.dr_range[1]:
+                self.d_r, self.reentry_point = d_r, inp.reentry
+                event = f"re-entry point found: d_r {d_r:.2f} m"
+            else:
+                event = f"re-entry point rejected: d_r {d_r:.2f} m out of range"
+        else:
+            self._a_frames += 1
+        if self.d_r is None and self._a_frames >= c.reentry_frames:
+            if self.plan.fallback_dr is None:
+                return self._fail(p, "re-entry failed: no next row in view")
+            self.d_r = self.plan.fallback_dr
+            event = f"re-entry point not found: d_r {self.d_r:.2f} m from earlier rows"
+        if self.d_r is not None:
+            self._enter(RowSwitchState.B_EXIT_ROW, p)
+        return SwitchOutput(self._follow_or_hold(inp, c.exit_speed), self.state, event)
+
+    def _exit_row(self, inp: SwitchInput) -> SwitchOutput:
+        c, p = self.config, inp.pose
+        a = self.along(p)
+        event = None
+        if self._drop_along is None:
+            start = self._start_along if self._start_along is not None else a
+            expected = max(0.05, self.expected_drop_along - start)
+            progress = (a - start) / expected
+            if inp.similarity is not None:
+                self.last_similarity = inp.similarity
+                if inp.similarity < c.similarity_threshold and progress >= c.similarity_min_progress:
+                    self._drop_along = a
+                    event = f"reference left the view (similarity {inp.similarity:.2f})"
+            if self._drop_along is None and a > self.expected_drop_along + c.similarity_max_extra:
+                self._drop_along = a
+                event = "similarity did not drop: end of row by odometry"
+        if self._drop_along is not None and a >= self._drop_along + self.plan.bottom_view - c.robot_length / 2:
+            self._enter(RowSwitchState.C_ENTER_HEADLAND, p)
+            return SwitchOutput(self._hold_line(p, self.plan.row_heading, 0.0, c.exit_speed), self.state, event or "at the end of the row")
+        return SwitchOutput(self._follow_or_hold(inp, c.exit_speed), self.state, event)
+
+    def _enter_headland(self, inp: SwitchInput) -> SwitchOutput:
+        c, p = self.config, inp.pose
+        assert self._leg_start is not None
+        if self.along(p) - self.along(self._leg_start) >= c.robot_length + c.clearance:
+            if self.plan.finish:
+                self._enter(RowSwitchState.DONE, p)
+                return SwitchOutput(VelocityCommand.stop(), self.state, "field complete")
+            self._enter(RowSwitchState.D_TURN_1, p)
+            return SwitchOutput(VelocityCommand.stop(), self.state, "in the headland")
+        return SwitchOutput(self._hold_line(p, self.plan.row_heading, 0.0, c.exit_speed), self.state)
+
+    def _turn_1(self, inp: SwitchInput) -> SwitchOutput:
+        target = wrap_angle(self.plan.row_heading + self.sign * math.pi / 2)
+        cmd, done = self._turn(inp.pose, target)
+        if done:
+            self._enter(RowSwitchState.E_CROSS, inp.pose)
+            shift = self.sign * self.lateral(inp.pose)
+            return SwitchOutput(cmd, self.state, f"turned 90° {self.plan.side}; shift {shift * 100:+.0f} cm")
+        return SwitchOutput(cmd, self.state)
+
+    def _cross(self, inp: SwitchInput) -> SwitchOutput:
+        c, p = self.config, inp.pose
+        assert self.d_r is not None and self._leg_start is not None
+        across = self.sign * self.lateral(p)
+        if across >= self.d_r:
+            self._enter(RowSwitchState.F_TURN_2, p)
+            return SwitchOutput(VelocityCommand.stop(), self.state, f"crossed to the next row ({across:.2f} m)")
+        if p.distance_to(self._leg_start) > self.d_r + 1.0:
+            return self._fail(p, "row switch E: drove 1 m past d_r without reaching the next row")
+        heading = wrap_angle(self.plan.row_heading + self.sign * math.pi / 2)
+        return SwitchOutput(self._hold_heading(p, heading, c.cross_speed), self.state)
+
+    def _turn_2(self, inp: SwitchInput) -> SwitchOutput:
+        target = wrap_angle(self.plan.row_heading + math.pi)
+        cmd, done = self._turn(inp.pose, target)
+        if done:
+            self._enter(RowSwitchState.G_REENTER, inp.pose)
+            self._g_start_along = self.along(inp.pose)
+            return SwitchOutput(cmd, self.state, "facing the next row")
+        return SwitchOutput(cmd, self.state)
+
+    def _reenter(self, inp: SwitchInput) -> SwitchOutput:
+        c, p = self.config, inp.pose
+        assert self.d_r is not None
+        self._rows_seen = self._rows_seen + 1 if inp.row_found else 0
+        a = self.along(p)
+        if self._rows_seen >= c.row_frames and a <= self.plan.eor_along - c.inside:
+            self._enter(RowSwitchState.DONE, p)
+            return SwitchOutput(VelocityCommand(c.reentry_speed, inp.steer or 0.0), self.state, "entered the next row")
+        start = self._g_start_along if self._g_start_along is not None else a
+        if start - a > c.reentry_search and self._rows_seen == 0:
+            return self._fail(p, "re-entry failed: no row in view")
+        if inp.steer is not None and inp.row_found:
+            return SwitchOutput(VelocityCommand(c.reentry_speed, inp.steer), self.state)
+        heading = wrap_angle(self.plan.row_heading + math.pi)
+        return SwitchOutput(self._hold_line(p, heading, self.sign * self.d_r, c.reentry_speed * 0.75), self.state)

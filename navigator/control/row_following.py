@@ -1,0 +1,109 @@
+"""Row following by image-based visual servoing (paper, "Crop Row Following").
+
+The TSM line gives two image errors: the angle Δθ of the row against the image vertical
+(``RowLine.angle_rad``, positive when the row's bottom point lies right of its top) and the
+displacement ΔL_x2 of the bottom point from the image midline (``offset_px``, positive
+right). Both are positive when the row lies to the robot's right, so
+
+    E = w1·Δθ + w2·ΔL_x2 / W,         ω = -PID(E)
+
+turns the robot right (ω < 0, counter-clockwise positive) towards a row on its right, and a
+centred straight row gives E = 0 and ω = 0. ΔL is taken as a fraction of the image width so
+that the gains do not depend on the camera's resolution. Linearised, Δθ grows with the
+robot's lateral offset and ΔL with offset and heading error, so the loop is a damped
+second-order system for positive weights.
+
+Frames without a row, or with a line that jumps further from the tracked one than any real
+motion between frames could (TSM picking a neighbouring row), are not steered on: the last command is held briefly, then the robot slows with ω = 0, then it
+stops and the follower reports the row as lost.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from navigator.control.pid import Pid, PidGains
+from navigator.perception.triangle_scan import RowLine
+from navigator.robot.protocols import VelocityCommand
+
+
+@dataclass(frozen=True)
+class RowFollowingConfig:
+    speed: float = 0.3  # m/s, as the paper
+    w_angle: float = 1.0  # w1, per radian of Δθ
+    w_offset: float = 1.0  # w2, per image width of ΔL_x2
+    pid: PidGains = field(default_factory=lambda: PidGains(kp=2.2, ki=0.15, kd=0.0, limit=0.8, integral_limit=0.2))
+    filter: float = 0.35  # complementary filter strength: weight of the previous estimate, 0 = raw
+    max_jump_angle_deg: float = 8.0  # a line this much steeper or flatter than the tracked one is a TSM mistake
+    max_jump_offset: float = 0.1  # |ΔL| / W change against the tracked line above which the same holds
+    acquire_max_angle_deg: float = 40.0  # a first line (after a reset) must be this plausible
+    acquire_max_offset: float = 0.4  # |ΔL| / W
+    hold_s: float = 1.0  # row lost: hold the last command this long
+    slow_s: float = 2.0  # then drive straight at slow_speed this long
+    slow_speed: float = 0.1
+    # beyond hold_s + slow_s the robot stops and the row is reported lost
+
+
+@dataclass(frozen=True)
+class FollowOutput:
+    cmd: VelocityCommand
+    status: str  # "tracking", "holding", "slowing", "lost"
+    error: float | None  # E (filtered) when tracking
+
+
+class RowFollower:
+    def __init__(self, config: RowFollowingConfig = RowFollowingConfig()) -> None:
+        self.config = config
+        self.pid = Pid(config.pid)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the row (after a takeover or a manoeuvre): the next line starts afresh."""
+        self.pid.reset()
+        self._filtered: tuple[float, float] | None = None
+        self._since_line = math.inf
+        self._last = VelocityCommand.stop()
+        self.rejected = 0
+
+    @staticmethod
+    def image_error(line: RowLine, cfg: RowFollowingConfig) -> tuple[float, float]:
+        """(Δθ in rad, ΔL as a fraction of the image width)."""
+        return line.angle_rad, line.offset_px / max(1, line.width)
+
+    def plausible(self, line: RowLine) -> bool:
+        """Could this line be the row the robot is on (or, when acquiring, one ahead of it)?
+        While tracking, a line whose error jumps further from the filtered one than any
+        real motion between two frames could is a TSM mistake (a neighbouring row), not a row."""
+        c = self.config
+        if not (line.found and math.isfinite(line.angle_rad) and math.isfinite(line.offset_px)):
+            return False
+        dth, dl = self.image_error(line, c)
+        if self._filtered is None or self._since_line > c.hold_s + c.slow_s:
+            return abs(dth) < math.radians(c.acquire_max_angle_deg) and abs(dl) < c.acquire_max_offset
+        return abs(dth - self._filtered[0]) <= math.radians(c.max_jump_angle_deg) and abs(dl - self._filtered[1]) <= c.max_jump_offset
+
+    def update(self, line: RowLine | None, dt: float, speed: float | None = None) -> FollowOutput:
+        c = self.config
+        v = c.speed if speed is None else speed
+        if line is not None and self.plausible(line):
+            dth, dl = self.image_error(line, c)
+            if self._filtered is None or self._since_line > c.hold_s + c.slow_s:
+                self._filtered = (dth, dl)
+            else:
+                a = c.filter
+                self._filtered = (a * self._filtered[0] + (1 - a) * dth, a * self._filtered[1] + (1 - a) * dl)
+            e = c.w_angle * self._filtered[0] + c.w_offset * self._filtered[1]
+            w = -self.pid.update(e, dt)
+            self._since_line = 0.0
+            self._last = VelocityCommand(v, w)
+            return FollowOutput(self._last, "tracking", e)
+        if line is not None and line.found:
+            self.rejected += 1
+        self._since_line += dt
+        if self._since_line <= c.hold_s:
+            return FollowOutput(VelocityCommand(min(v, self._last.linear), self._last.angular), "holding", None)
+        if self._since_line <= c.hold_s + c.slow_s:
+            self.pid.reset()
+            return FollowOutput(VelocityCommand(min(v, c.slow_speed), 0.0), "slowing", None)
+        return FollowOutput(VelocityCommand.stop(), "lost", None)

@@ -1,0 +1,156 @@
+"""The navigator's typed messages: commands in, one state out per step.
+
+Defined once for every side that talks to the navigator (a test, the trial, the supervisor
+over its channel, an operator's keyboard): all are pydantic models that round-trip through
+JSON. Commands carry a ``type`` tag, so ``parse_command`` reads any of them from a dict.
+"""
+
+from __future__ import annotations
+
+import math
+from enum import Enum
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, field_validator
+
+
+class Mode(str, Enum):
+    IDLE = "idle"
+    AUTO = "auto"
+    PAUSED = "paused"
+    MANUAL = "manual"
+    ESTOP = "estop"
+    FAULT = "fault"
+    DONE = "done"
+
+
+class _Cmd(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    source: str = "operator"  # who sent it (shown in events; the navigator does not care)
+
+
+class Start(_Cmd):
+    type: Literal["start"] = "start"
+
+
+class Stop(_Cmd):
+    type: Literal["stop"] = "stop"
+
+
+class Pause(_Cmd):
+    type: Literal["pause"] = "pause"
+
+
+class Resume(_Cmd):
+    type: Literal["resume"] = "resume"
+
+
+class Takeover(_Cmd):
+    type: Literal["takeover"] = "takeover"
+
+
+class Release(_Cmd):
+    type: Literal["release"] = "release"
+
+
+class Teleop(_Cmd):
+    type: Literal["teleop"] = "teleop"
+    v: float  # m/s, forward positive
+    w: float  # rad/s, counter-clockwise (left) positive
+
+    @field_validator("v", "w")
+    @classmethod
+    def _finite(cls, x: float) -> float:
+        if not math.isfinite(x):
+            raise ValueError("must be a finite number")
+        return x
+
+
+class EStop(_Cmd):
+    type: Literal["estop"] = "estop"
+
+
+class EStopReset(_Cmd):
+    type: Literal["estop_reset"] = "estop_reset"
+
+
+Command = Annotated[Start | Stop | Pause | Resume | Takeover | Release | Teleop | EStop | EStopReset, Field(discriminator="type")]
+_command_adapter: TypeAdapter = TypeAdapter(Command)
+
+
+def parse_command(data: dict | str | bytes) -> Command:
+    """A command from a dict or JSON text (raises pydantic.ValidationError when invalid)."""
+    if isinstance(data, (str, bytes)):
+        return _command_adapter.validate_json(data)
+    return _command_adapter.validate_python(data)
+
+
+class CommandResult(BaseModel):
+    model_config = ConfigDict(frozen=True)
+    accepted: bool
+    mode: Mode
+    message: str
+
+
+class _State(BaseModel):
+    model_config = ConfigDict(frozen=True)
+
+
+class PoseMsg(_State):
+    x: float
+    y: float
+    yaw: float  # rad
+
+
+class CmdMsg(_State):
+    v: float
+    w: float
+
+
+class PerceptionMsg(_State):
+    """This step's perception, in the camera image's pixels (None where not seen or not run)."""
+
+    row_found: bool = False
+    A: tuple[float, float] | None = None  # anchor (top point) of the central row
+    P_r: tuple[float, float] | None = None  # bottom point of the central row
+    top_x: float | None = None  # the row line at the image's top row
+    dtheta_deg: float | None = None  # Δθ
+    dl_px: float | None = None  # ΔL_x2
+    eor_y: float | None = None  # EOR line
+    eor_distance_m: float | None = None
+    eor_doubted: bool = False
+    reentry: tuple[float, float] | None = None  # R
+    d_r: float | None = None
+    similarity: float | None = None
+    o_f: float | None = None
+    turn: str | None = None  # this frame's O_F decision
+    image_size: tuple[int, int] | None = None  # (width, height)
+
+
+class TimingsMsg(_State):
+    capture_ms: float = 0.0
+    perception_ms: float = 0.0
+    behaviour_ms: float = 0.0
+
+
+class NavigatorState(_State):
+    """One step of the navigator, everything an operator's screen shows."""
+
+    t: float  # seconds on the robot's clock
+    frame: int | None  # camera frame index of this step (None: no frame this step)
+    mode: Mode
+    behaviour: str  # idle, row_following, row_switching, manual, done, failed
+    fsm_state: str | None  # A...G while switching rows
+    row_index: int  # 0-based row being covered
+    rows_done: int
+    direction: str | None  # the next turn: left or right
+    direction_source: str | None  # "O_F" or "user"
+    pose: PoseMsg  # estimate: odometry position, fused heading (odometry frame)
+    pose_odom: PoseMsg  # wheel odometry alone
+    pose_true: PoseMsg | None = None  # ground truth, when simulated
+    cmd: CmdMsg
+    perception: PerceptionMsg
+    timings: TimingsMsg
+    event: str  # the last human-readable event
+    cause: str | None = None  # why the run ended (fault, stop, e-stop, done)
+    manual_by: str | None = None  # who holds manual control

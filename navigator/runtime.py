@@ -1,0 +1,368 @@
+"""The Navigator: one step per camera frame, typed commands in, one typed state out.
+
+capture -> detect -> behaviour -> velocity command -> drive, then the state is published.
+The same code runs in lock-step with a simulated clock (trials and tests, as fast as the CPU
+allows: ``step`` then ``robot.advance``) and paced in real time (``run``). Who sends the
+commands (a test, the trial, the supervisor) and which robot is behind the protocols are
+not its business.
+
+Modes (RoSys's automator): ``start`` begins a fresh field automation (``auto``); ``pause``
+and ``takeover`` freeze it in its state (takeover hands the robot to ``teleop``, with a
+dead-man timeout on the robot's clock); ``resume``/``release`` continue it from there;
+``stop`` and ``estop`` end it with a stated cause (the e-stop latched until
+``estop_reset``); the automation ends itself in ``done`` or ``fault``.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from navigator.behaviour.field import FieldNavigationConfig, FieldNavigator
+from navigator.estimation import HeadingFilterConfig, PoseEstimator
+from navigator.messages import (
+    CmdMsg,
+    Command,
+    CommandResult,
+    EStop,
+    EStopReset,
+    Mode,
+    NavigatorState,
+    Pause,
+    PerceptionMsg,
+    PoseMsg,
+    Release,
+    Resume,
+    Start,
+    Stop,
+    Takeover,
+    Teleop,
+    TimingsMsg,
+)
+from navigator.robot.protocols import CameraFrame, Pose2D, VelocityCommand
+from navigator.robot.robot import Robot
+
+
+@dataclass(frozen=True)
+class NavigatorConfig:
+    period: float = 0.1  # s per step: the camera rate of the automation
+    navigation: FieldNavigationConfig = field(default_factory=FieldNavigationConfig)
+    heading: HeadingFilterConfig = field(default_factory=HeadingFilterConfig)
+    teleop_timeout: float = 0.3  # s of robot time without a teleop command -> zero velocity
+    always_capture: bool = False  # capture and detect every step (live views), not only when a behaviour needs it
+    events_kept: int = 200
+
+
+def _pose_msg(p: Pose2D) -> PoseMsg:
+    return PoseMsg(x=p.x, y=p.y, yaw=p.yaw)
+
+
+def _num(v: float | None) -> float | None:
+    return None if v is None or not math.isfinite(v) else float(v)
+
+
+class Navigator:
+    def __init__(
+        self,
+        robot: Robot,
+        config: NavigatorConfig = NavigatorConfig(),
+        detector: Callable | None = None,
+        recorder=None,
+        similarity_factory: Callable | None = None,
+    ) -> None:
+        self.robot = robot
+        self.config = config
+        self._detector = detector
+        self.recorder = recorder
+        self._similarity_factory = similarity_factory
+        self.mode = Mode.IDLE
+        self.automation: FieldNavigator | None = None
+        self.estimator = PoseEstimator(config.heading)
+        self.events: deque[tuple[float, str]] = deque(maxlen=config.events_kept)
+        self.cause: str | None = None
+        self.manual_by: str | None = None
+        self.rows_done = 0
+        self.state: NavigatorState | None = None
+        self._subscribers: list[Callable[[NavigatorState], None]] = []
+        self._teleop: VelocityCommand = VelocityCommand.stop()
+        self._teleop_t = -math.inf
+        self._needs_frame = True
+        self._last_step_t: float | None = None
+        self._resume_pending = False
+        self.last_frame: CameraFrame | None = None
+        self.last_detection = None
+        self._event("navigator ready")
+
+    # -- plumbing -----------------------------------------------------------------------------
+    @property
+    def detector(self) -> Callable:
+        if self._detector is None:
+            from navigator.perception.pipeline import Detector
+
+            self._detector = Detector(threads=1)
+        return self._detector
+
+    def subscribe(self, fn: Callable[[NavigatorState], None]) -> None:
+        self._subscribers.append(fn)
+
+    def _event(self, text: str) -> None:
+        self.events.append((self.robot.clock.now(), text))
+
+    @property
+    def last_event(self) -> str:
+        return self.events[-1][1] if self.events else ""
+
+    # -- commands -------------------------------------------------------------------------------
+    def submit(self, cmd: Command) -> CommandResult:
+        """Apply a command now (mode changes are immediate; the drive follows at the next step,
+        except an e-stop, which stops the drive at once)."""
+        ok, msg = self._apply(cmd)
+        if ok:
+            self._event(msg)
+        return CommandResult(accepted=ok, mode=self.mode, message=msg)
+
+    def _end_automation(self, mode: Mode, cause: str) -> None:
+        self.mode = mode
+        self.cause = cause
+        self.automation = None
+        self.manual_by = None
+        self.robot.drive.stop()
+
+    def _apply(self, cmd: Command) -> tuple[bool, str]:
+        m = self.mode
+        if isinstance(cmd, EStop):
+            if m is Mode.ESTOP:
+                return True, "e-stop already latched"
+            self._end_automation(Mode.ESTOP, f"emergency stop by {cmd.source}")
+            return True, f"EMERGENCY STOP by {cmd.source}: latched until reset"
+        if m is Mode.ESTOP:
+            if isinstance(cmd, EStopReset):
+                self.mode = Mode.IDLE
+                return True, f"e-stop reset by {cmd.source}"
+            return False, "e-stop latched: reset it first"
+        if isinstance(cmd, EStopReset):
+            return False, "no e-stop to reset"
+        if isinstance(cmd, Start):
+            if m in (Mode.AUTO, Mode.PAUSED, Mode.MANUAL) and self.automation is not None:
+                return False, f"already running ({m.value}): stop it first"
+            self._begin_automation()
+            return True, f"started by {cmd.source}"
+        if isinstance(cmd, Stop):
+            if m in (Mode.IDLE,):
+                return False, "nothing to stop"
+            self._end_automation(Mode.IDLE, f"stopped by {cmd.source}")
+            return True, f"stopped by {cmd.source}"
+        if isinstance(cmd, Pause):
+            if m is not Mode.AUTO:
+                return False, f"cannot pause in {m.value}"
+            self.mode = Mode.PAUSED
+            return True, f"paused by {cmd.source}"
+        if isinstance(cmd, Resume):
+            if m is not Mode.PAUSED:
+                return False, f"cannot resume in {m.value}"
+            self.mode = Mode.AUTO
+            self._resume_pending = True
+            return True, f"resumed by {cmd.source}"
+        if isinstance(cmd, Takeover):
+            if m is Mode.MANUAL:
+                if self.manual_by == cmd.source:
+                    return True, f"{cmd.source} already has manual control"
+                return False, f"manual control is held by {self.manual_by}"
+            self._paused_from = m
+            self.mode = Mode.MANUAL
+            self.manual_by = cmd.source
+            self._teleop, self._teleop_t = VelocityCommand.stop(), -math.inf
+            return True, f"manual control: {cmd.source}"
+        if isinstance(cmd, Release):
+            if m is not Mode.MANUAL:
+                return False, "not in manual mode"
+            self.manual_by = None
+            if self.automation is not None:
+                self.mode = Mode.AUTO
+                self._resume_pending = True
+                return True, f"released by {cmd.source}: automation resumes"
+            self.mode = Mode.IDLE
+            return True, f"released by {cmd.source}"
+        if isinstance(cmd, Teleop):
+            if m is not Mode.MANUAL:
+                return False, "teleop ignored: not in manual mode (take over first)"
+            if self.manual_by is not None and cmd.source != self.manual_by:
+                return False, f"teleop ignored: manual control is held by {self.manual_by}"
+            r = self.robot
+            v = max(-r.max_linear, min(r.max_linear, cmd.v))
+            w = max(-r.max_angular, min(r.max_angular, cmd.w))
+            self._teleop, self._teleop_t = VelocityCommand(v, w), self.robot.clock.now()
+            return True, "teleop"
+        return False, f"unknown command {cmd!r}"
+
+    def _begin_automation(self) -> None:
+        cam = self.robot.camera
+        sim = self._similarity_factory() if self._similarity_factory else None
+        fcfg = self.config.navigation
+        if abs(fcfg.switch.robot_length - self.robot.length) > 1e-9:
+            from dataclasses import replace
+
+            fcfg = replace(fcfg, switch=replace(fcfg.switch, robot_length=self.robot.length))
+        self.automation = FieldNavigator(cam.intrinsics, cam.mount, fcfg, similarity=sim)
+        self.estimator.reset()
+        self.mode = Mode.AUTO
+        self.cause = None
+        self.rows_done = 0
+        self._needs_frame = True
+        self._last_step_t = None
+
+    # -- the step ------------------------------------------------------------------------------
+    def step(self) -> NavigatorState:
+        r, cfg = self.robot, self.config
+        now = r.clock.now()
+        dt = cfg.period if self._last_step_t is None else max(1e-6, now - self._last_step_t)
+        self._last_step_t = now
+        reading = r.odometry.read()
+        pose = self.estimator.update(reading)
+        auto = self.mode is Mode.AUTO and self.automation is not None
+        want_frame = (auto and self._needs_frame) or cfg.always_capture
+        frame = det = None
+        t_cap = t_det = t_beh = 0.0
+        if want_frame:
+            t0 = time.perf_counter()
+            try:
+                frame = r.camera.capture()
+            except Exception as exc:  # a bad frame is not a crash: the behaviour sees no frame
+                self._event(f"camera error: {exc}")
+                frame = None
+            t1 = time.perf_counter()
+            if frame is not None:
+                try:
+                    det = self.detector(frame.rgb)
+                except Exception as exc:
+                    self._event(f"perception error on frame {frame.index}: {exc}")
+                    det = None
+            t_cap, t_det = (t1 - t0) * 1000, (time.perf_counter() - t1) * 1000
+        cmd = VelocityCommand.stop()
+        if auto:
+            assert self.automation is not None
+            if self._resume_pending:
+                self.automation.on_resume()
+                self._resume_pending = False
+            t2 = time.perf_counter()
+            out = self.automation.step(dt, pose, frame, det)
+            t_beh = (time.perf_counter() - t2) * 1000
+            for e in out.events:
+                self._event(e)
+                if e.startswith("row ") and e.endswith(" done"):
+                    self.rows_done += 1
+            cmd = out.cmd
+            self._needs_frame = out.needs_frame
+            if out.outcome == "done":
+                self.mode, self.cause = Mode.DONE, "field complete"
+                self._event("field complete")
+                cmd = VelocityCommand.stop()
+            elif out.outcome is not None:
+                self.mode, self.cause = Mode.FAULT, out.outcome.removeprefix("failed: ")
+                cmd = VelocityCommand.stop()
+        elif self.mode is Mode.MANUAL:
+            if now - self._teleop_t <= cfg.teleop_timeout:
+                cmd = self._teleop
+        r.drive.send(cmd)
+        self.last_frame, self.last_detection = frame, det
+        state = self._state(now, frame, det, pose, reading.pose, cmd, TimingsMsg(capture_ms=t_cap, perception_ms=t_det, behaviour_ms=t_beh))
+        self.state = state
+        if self.recorder is not None:
+            self.recorder.log(state, frame, det)
+        for fn in self._subscribers:
+            fn(state)
+        return state
+
+    def _state(self, now, frame, det, pose, odom, cmd, timings) -> NavigatorState:
+        a = self.automation
+        st = a.status if a is not None else None
+        perc = PerceptionMsg()
+        if det is not None:
+            ln = det.line
+            perc = PerceptionMsg(
+                row_found=ln.found,
+                A=(_num(ln.anchor_x), _num(ln.anchor_y)) if ln.found else None,
+                P_r=(_num(ln.bottom_x), float(det.height - 1)) if ln.found else None,
+                top_x=_num(ln.top_x) if ln.found else None,
+                dtheta_deg=_num(ln.angle_deg) if ln.found else None,
+                dl_px=_num(ln.offset_px) if ln.found else None,
+                eor_y=_num(det.eor_y),
+                o_f=_num(det.turn.o_f) if math.isfinite(det.turn.o_f) else None,
+                turn=det.turn.turn,
+                image_size=(det.width, det.height),
+            )
+        if st is not None:
+            perc = perc.model_copy(
+                update=dict(
+                    eor_distance_m=st.eor_distance if det is not None else None,
+                    eor_doubted=st.eor_doubted,
+                    reentry=st.reentry_px,
+                    d_r=st.d_r,
+                    similarity=st.similarity,
+                )
+            )
+        if self.mode is Mode.MANUAL:
+            behaviour = "manual"
+        elif st is not None:
+            behaviour = st.behaviour
+        elif self.mode is Mode.DONE:
+            behaviour = "done"
+        else:
+            behaviour = "idle"
+        gt = self.robot.ground_truth() if self.robot.ground_truth else None
+        return NavigatorState(
+            t=now,
+            frame=frame.index if frame is not None else None,
+            mode=self.mode,
+            behaviour=behaviour,
+            fsm_state=st.fsm_state if st is not None else None,
+            row_index=st.row_index if st is not None else 0,
+            rows_done=self.rows_done,
+            direction=st.direction if st is not None else None,
+            direction_source=st.direction_source if st is not None else None,
+            pose=_pose_msg(pose),
+            pose_odom=_pose_msg(odom),
+            pose_true=_pose_msg(gt) if gt is not None else None,
+            cmd=CmdMsg(v=cmd.linear, w=cmd.angular),
+            perception=perc,
+            timings=timings,
+            event=self.last_event,
+            cause=self.cause,
+            manual_by=self.manual_by,
+        )
+
+    # -- loops ---------------------------------------------------------------------------------
+    def run_lockstep(self, max_time: float, until: Callable[[NavigatorState], bool] | None = None) -> NavigatorState:
+        """Step and advance the simulated world until ``until`` holds or max_time of robot time."""
+        if self.robot.advance is None:
+            raise RuntimeError("lock-step needs a simulated robot (one with advance)")
+        t_end = self.robot.clock.now() + max_time
+        state = self.step()
+        while self.robot.clock.now() < t_end and not (until and until(state)):
+            self.robot.advance(self.config.period)
+            state = self.step()
+        return state
+
+    async def run(self, realtime: bool = True, stop: asyncio.Event | None = None, max_steps: int | None = None) -> None:
+        """The asyncio loop: one step per period. With a simulated robot the world advances
+        by one period per step; ``realtime`` paces steps by the wall clock, otherwise the
+        loop only yields between steps (lock-step, as fast as the CPU allows)."""
+        period = self.config.period
+        next_t = time.monotonic()
+        n = 0
+        while not (stop is not None and stop.is_set()) and (max_steps is None or n < max_steps):
+            self.step()
+            n += 1
+            if self.robot.advance is not None:
+                self.robot.advance(period)
+            if realtime:
+                next_t += period
+                await asyncio.sleep(max(0.0, next_t - time.monotonic()))
+                if time.monotonic() - next_t > 5 * period:
+                    next_t = time.monotonic()  # fell far behind: do not try to catch up in a burst
+            else:
+                await asyncio.sleep(0)
