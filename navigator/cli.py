@@ -91,6 +91,56 @@ def _cmd_sim_dataset(args: argparse.Namespace) -> int:
     return make_dataset(args.n, Path(args.out), seed=args.seed, size=args.size)
 
 
+def _cmd_trial(args: argparse.Namespace) -> int:
+    import json
+
+    from navigator.robot.sim.field import FieldConfigError
+    from navigator.trial import CORNERS, TrialError, TrialOptions, format_table, run_trial
+
+    corners = CORNERS if args.corner == "all" else (args.corner,)
+    try:
+        w, h = (int(v) for v in args.camera.lower().split("x"))
+    except ValueError:
+        raise UsageError(f"--camera must look like 320x240, not {args.camera!r}") from None
+    if not (64 <= w <= 1920 and 48 <= h <= 1440):
+        raise UsageError("--camera must be between 64x48 and 1920x1440")
+    if args.fps <= 0 or args.fps > 60:
+        raise UsageError("--fps must be in (0, 60]")
+    if args.rows is not None and args.rows < 1:
+        raise UsageError("--rows must be at least 1")
+    if args.jobs is not None and args.jobs < 1:
+        raise UsageError("--jobs must be at least 1")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out} exists and is not a folder")
+    opts = TrialOptions(
+        field=args.field,
+        seed=args.seed,
+        corners=corners,
+        out=out,
+        camera=(w, h),
+        fps=args.fps,
+        direction=args.direction,
+        rows=args.rows,
+        record=not args.no_record,
+        jobs=args.jobs,
+    )
+    try:
+        result = run_trial(opts)
+    except (FieldConfigError, TrialError) as exc:
+        raise UsageError(str(exc)) from exc
+    if args.json:
+        s = {k: v for k, v in result.summary.items()}
+        print(json.dumps(s))
+    else:
+        print(format_table(result.summary))
+        print(
+            f"\nwrote {out / 'trial.json'}, {out / 'trajectories.png'}"
+            + (f" and {len(result.summary['recordings'])} .rrd" if result.summary["recordings"] else "")
+        )
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rownav", description="Vision-based navigation for arable fields")
     sub = p.add_subparsers(dest="command", required=True)
@@ -125,6 +175,25 @@ def build_parser() -> argparse.ArgumentParser:
     ds.add_argument("--seed", type=int, default=0)
     ds.add_argument("--size", type=int, default=512)
     ds.set_defaults(func=_cmd_sim_dataset)
+
+    tr = sub.add_parser(
+        "trial",
+        help="the paper's field experiment in the simulator: cover the field from each corner",
+        description="Run the field-scale navigation from corners S1-S4 of a simulated field and report coverage, "
+        "overlap, switching success and in-row accuracy beside the paper's figures.",
+    )
+    tr.add_argument("--field", default="paper-sugar-beet", help="preset name or FieldConfig TOML (default: paper-sugar-beet)")
+    tr.add_argument("--seed", type=int, default=0, help="field and robot noise seed (default 0)")
+    tr.add_argument("--corner", default="all", choices=["S1", "S2", "S3", "S4", "all"], help="start corner (default: all)")
+    tr.add_argument("--out", required=True, metavar="DIR", help="folder for trial.json, trajectories.png and the .rrd recordings")
+    tr.add_argument("--json", action="store_true", help="print one JSON object on stdout instead of the table")
+    tr.add_argument("--direction", choices=["left", "right"], default=None, help="initial turn (default: from O_F)")
+    tr.add_argument("--rows", type=int, default=None, help="rows to cover (default: the last row is found by O_F)")
+    tr.add_argument("--camera", default="320x240", help="camera resolution WxH (default 320x240)")
+    tr.add_argument("--fps", type=float, default=10.0, help="camera frames (navigator steps) per second (default 10)")
+    tr.add_argument("--jobs", type=int, default=None, help="parallel processes (default: one per core)")
+    tr.add_argument("--no-record", action="store_true", help="write no rerun recordings")
+    tr.set_defaults(func=_cmd_trial)
 
     t = sub.add_parser("train", help="train the crop-row skeleton U-Net")
     t.add_argument("--data", action="append", help="training folder(s) in CRDLD layout (default: shared train split)")

@@ -111,6 +111,7 @@ class PerceptionMsg(_State):
     """This step's perception, in the camera image's pixels (None where not seen or not run)."""
 
     row_found: bool = False
+    row_source: str | None = None  # "tsm", or "tracked" when TSM jumped and the row was found near the last line
     A: tuple[float, float] | None = None  # anchor (top point) of the central row
     P_r: tuple[float, float] | None = None  # bottom point of the central row
     top_x: float | None = None  # the row line at the image's top row

@@ -295,6 +295,24 @@ class Navigator:
                 turn=det.turn.turn,
                 image_size=(det.width, det.height),
             )
+        if st is not None and det is not None and st.view is not None:
+            v = st.view  # the row the behaviour trusts (TSM's, or tracked when TSM jumped to a neighbour)
+            perc = perc.model_copy(
+                update=dict(
+                    row_found=True,
+                    A=(_num(v.line.anchor_x), _num(v.line.anchor_y)),
+                    P_r=(_num(v.line.bottom_x), float(det.height - 1)),
+                    top_x=_num(v.line.top_x),
+                    dtheta_deg=_num(v.line.angle_deg),
+                    dl_px=_num(v.line.offset_px),
+                    eor_y=_num(v.eor_y),
+                    row_source=v.source,
+                )
+            )
+        elif st is not None and det is not None:
+            perc = perc.model_copy(
+                update=dict(row_found=False, row_source=None, A=None, P_r=None, top_x=None, dtheta_deg=None, dl_px=None, eor_y=None)
+            )
         if st is not None:
             perc = perc.model_copy(
                 update=dict(

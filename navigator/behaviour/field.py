@@ -26,8 +26,11 @@ import numpy as np
 from navigator.behaviour.row_switching import RowSwitchConfig, RowSwitcher, RowSwitchState, SwitchInput, SwitchPlan
 from navigator.control.row_following import RowFollower, RowFollowingConfig
 from navigator.geometry import CameraIntrinsics, CameraMount, row_pose_from_image_line
+from navigator.perception.end_of_row import end_of_row
 from navigator.perception.pipeline import Detection
 from navigator.perception.reentry import reentry_point
+from navigator.perception.tracking import scan_near
+from navigator.perception.triangle_scan import RowLine
 from navigator.robot.protocols import CameraFrame, Pose2D, VelocityCommand, wrap_angle
 
 
@@ -55,6 +58,18 @@ class FieldNavigationConfig:
     row_estimate_frames: int = 30  # frames in the running estimate of the row's direction
 
 
+@dataclass(frozen=True)
+class RowView:
+    """The central row of one frame as the behaviour trusts it."""
+
+    line: RowLine  # image pixels
+    mask_line: RowLine | None  # the same in the mask's pixels
+    eor_y: float | None  # EOR line, image pixels
+    source: str  # "tsm" (this frame's TSM) or "tracked" (searched near the last row line)
+    width: int
+    height: int
+
+
 def opposite(side: str) -> str:
     return {"left": "right", "right": "left"}[side]
 
@@ -76,6 +91,7 @@ class FieldStatus:
     follow_status: str | None = None
     votes: dict[str, int] = field(default_factory=dict)
     row_length: float | None = None
+    view: RowView | None = None  # this step's trusted row (None: no frame or no row)
 
 
 @dataclass(frozen=True)
@@ -113,6 +129,8 @@ class FieldNavigator:
         if self.first_side:
             self.status.direction, self.status.direction_source = self.first_side, "user"
         self.row_start: tuple[float, float] | None = None
+        self.cross_scales: list[float] = []  # true/odometry crossing ratio of each switch, from the row seen in G
+        self._g_shortfall: list[float] = []
         self.row_length: float | None = None
         bottom = mount.ground_point(intrinsics, (intrinsics.width - 1) / 2, intrinsics.height - 1)
         self.bottom_view = bottom[0] if bottom else 1.0
@@ -155,20 +173,43 @@ class FieldNavigator:
             return 0.0
         return (p.x - self.row_start[0]) * math.cos(heading) + (p.y - self.row_start[1]) * math.sin(heading)
 
-    def _observe_row(self, pose: Pose2D, det: Detection) -> None:
-        ln = det.line
-        rp = row_pose_from_image_line(self.k.scaled(det.width, det.height), self.mount, ln.top_x, ln.bottom_x)
+    def _row_view(self, det: Detection | None) -> RowView | None:
+        """This frame's row if it is plausibly the row being followed: TSM's line, or when
+        TSM jumped to a neighbour, the best line near the tracked one (with its own EOR)."""
+        if det is None:
+            return None
+        f = self.follower
+        if f.plausible(det.line):
+            return RowView(det.line, det.mask_line, det.eor_y, "tsm", det.width, det.height)
+        if not f.tracking or det.mask is None or f.last_line is None:
+            return None
+        mh, mw = det.mask.shape[:2]
+        sx, sy = mw / det.width, mh / det.height
+        prior = f.last_line.scaled(sx, sy, mw, mh)
+        ml = scan_near(det.mask, prior.top_x, prior.bottom_x)
+        if not ml.found:
+            return None
+        line = ml.scaled(1 / sx, 1 / sy, det.width, det.height)
+        if not f.plausible(line):
+            return None
+        eor = end_of_row(det.mask, ml)
+        eor_y = eor.scaled(1 / sy).y if eor.found else None
+        return RowView(line, ml, eor_y, "tracked", det.width, det.height)
+
+    def _observe_row(self, pose: Pose2D, view: RowView) -> None:
+        ln = view.line
+        rp = row_pose_from_image_line(self.k.scaled(view.width, view.height), self.mount, ln.top_x, ln.bottom_x)
         if rp is None:
             return
         heading = wrap_angle(pose.yaw - rp.heading_error)
         nx, ny = -math.sin(heading), math.cos(heading)
         self._row_samples.append((heading, pose.x - rp.lateral_offset * nx, pose.y - rp.lateral_offset * ny))
 
-    def _eor_distance(self, det: Detection) -> float | None:
-        if not (det.line.found and det.eor.found and det.eor.y is not None):
+    def _eor_distance(self, view: RowView) -> float | None:
+        if view.eor_y is None:
             return None
-        k = self.k.scaled(det.width, det.height)
-        g = self.mount.ground_point(k, det.line.x_at(det.eor.y), det.eor.y)
+        k = self.k.scaled(view.width, view.height)
+        g = self.mount.ground_point(k, view.line.x_at(view.eor_y), view.eor_y)
         return None if g is None else g[0]
 
     # -- the step ----------------------------------------------------------------------------
@@ -185,19 +226,21 @@ class FieldNavigator:
         events: list[str] = []
         if self.row_start is None:
             self.row_start = (pose.x, pose.y)
-        line = det.line if det is not None else None
-        trusted = det is not None and self.follower.plausible(det.line)
-        if trusted:
-            self._observe_row(pose, det)
-            self._frames_with_row += 1
-            self._turn_votes[det.turn.turn] = self._turn_votes.get(det.turn.turn, 0) + 1
+        view = self._row_view(det)
+        st.view = view
+        line = view.line if view is not None else None
+        if view is not None:
+            self._observe_row(pose, view)
+            if view.source == "tsm":  # O_F is computed around TSM's own line
+                self._frames_with_row += 1
+                self._turn_votes[det.turn.turn] = self._turn_votes.get(det.turn.turn, 0) + 1
         st.votes = dict(self._turn_votes)
         frame_row = self._row_frame()
         heading = frame_row[0] if frame_row else pose.yaw
         along = self._along(pose, heading)
         # end of row: a vote over recent frames of where on the ground the row ends
         speed = None
-        dist = self._eor_distance(det) if trusted else None
+        dist = self._eor_distance(view) if view is not None else None
         if det is not None:
             self._eor.append(None if dist is None else along + dist)
         st.eor_distance = dist
@@ -223,7 +266,7 @@ class FieldNavigator:
         out = self.follower.update(line, dt, speed)
         st.follow_status = out.status
         if confirmed_end is not None and confirmed_end - along <= c.eor_trigger:
-            return self._start_switch(pose, frame, det, confirmed_end, heading, frame_row, events)
+            return self._start_switch(pose, frame, det, view, confirmed_end, heading, frame_row, events)
         if out.status == "lost":
             return self._fail(f"row lost at {along:.1f} m into row {self.status.row_index + 1}", events)
         return FieldOutput(out.cmd, True, events)
@@ -247,7 +290,7 @@ class FieldNavigator:
         edge_votes = self._turn_votes.get(opposite(side), 0)
         return edge_votes >= max(c.vote_min_frames, c.vote_share * n)
 
-    def _start_switch(self, pose, frame, det, end_along, heading, frame_row, events) -> FieldOutput:
+    def _start_switch(self, pose, frame, det, view, end_along, heading, frame_row, events) -> FieldOutput:
         st, c = self.status, self.config
         if self.first_side is None:
             self.first_side = self._decide_direction()
@@ -281,22 +324,24 @@ class FieldNavigator:
             bottom_view=self.bottom_view,
             finish=finish,
             fallback_dr=float(np.median(prior)) if prior else None,
+            cross_scale=float(np.clip(np.median(self.cross_scales), 0.8, 1.3)) if self.cross_scales else 1.0,
         )
         self.switcher = RowSwitcher(plan, c.switch)
+        self._switch_eor: list[float] = []
         dist = end_along - self._along(pose, heading)
         events.append(f"EOR at {dist:.1f} m: {'last row' if finish else 'switching ' + side}")
-        if frame is not None and det is not None and det.eor.y is not None:
-            self.similarity.set_reference(frame.rgb, det.eor.y * frame.rgb.shape[0] / det.height)
+        if frame is not None and view is not None and view.eor_y is not None:
+            self.similarity.set_reference(frame.rgb, view.eor_y * frame.rgb.shape[0] / view.height)
         st.direction = side
-        return self._step_switching(0.0, pose, frame, det, events)
+        return self._step_switching(0.0, pose, frame, det, events, view)
 
-    def _reentry_odom(self, pose: Pose2D, frame: CameraFrame | None, det: Detection | None, side: str):
+    def _reentry_odom(self, pose: Pose2D, frame: CameraFrame | None, det: Detection | None, view: RowView | None, side: str):
         st = self.status
-        if frame is None or det is None or det.mask is None or det.mask_line is None or not det.eor.found:
+        if frame is None or det is None or det.mask is None or view is None or view.mask_line is None or view.eor_y is None:
             return None
         mh, mw = det.mask.shape[:2]
-        eor_mask = (det.eor.y + 0.5) * mh / det.height - 0.5
-        r = reentry_point(det.mask, det.mask_line, eor_mask, side, frame.depth, frame.intrinsics)
+        eor_mask = (view.eor_y + 0.5) * mh / det.height - 0.5
+        r = reentry_point(det.mask, view.mask_line, eor_mask, side, frame.depth, frame.intrinsics)
         if not r.found or r.point_3d is None:
             return None
         st.reentry_px = ((r.x + 0.5) * det.width / mw - 0.5, (r.y + 0.5) * det.height / mh - 0.5)
@@ -304,22 +349,36 @@ class FieldNavigator:
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
         return (pose.x + c * fx - s * fy, pose.y + s * fx + c * fy)
 
-    def _step_switching(self, dt, pose, frame, det, events: list[str] | None = None) -> FieldOutput:
+    def _step_switching(self, dt, pose, frame, det, events: list[str] | None = None, view: RowView | None = None) -> FieldOutput:
         sw, st = self.switcher, self.status
         assert sw is not None
         events = events or []
         st.behaviour = "row_switching"
-        row_found = det is not None and det.line.found
+        if view is None:
+            view = self._row_view(det)
+        st.view = view
+        row_found = view is not None
         steer = None
         if sw.state in (RowSwitchState.A_EOR_DETECTED, RowSwitchState.B_EXIT_ROW, RowSwitchState.G_REENTER) and det is not None:
             if dt > 0:
-                fo = self.follower.update(det.line, dt, self.config.switch.exit_speed)
+                fo = self.follower.update(view.line if view else None, dt, self.config.switch.exit_speed)
                 steer = fo.cmd.angular if fo.status == "tracking" else None
-        reentry = self._reentry_odom(pose, frame, det, sw.plan.side) if "reentry" in sw.needs else None
+        reentry = self._reentry_odom(pose, frame, det, view, sw.plan.side) if "reentry" in sw.needs else None
         sim = None
         if "similarity" in sw.needs and frame is not None and sw.state is RowSwitchState.B_EXIT_ROW:
             sim = float(self.similarity.score(frame.rgb).score)
             st.similarity = sim
+        if sw.state in (RowSwitchState.A_EOR_DETECTED, RowSwitchState.B_EXIT_ROW) and view is not None:
+            d = self._eor_distance(view)
+            if d is not None and self.row_start is not None:
+                self._switch_eor.append(self._along(pose, sw.plan.row_heading) + d)
+                if len(self._switch_eor) >= 3:
+                    sw.refine_eor(float(np.median(self._switch_eor[-5:])))
+        if sw.state is RowSwitchState.G_REENTER and view is not None and len(self._g_shortfall) < 5:
+            # where the next row is, seen from the headland: how far short of it (or past it) E ended
+            rp = row_pose_from_image_line(self.k.scaled(view.width, view.height), self.mount, view.line.top_x, view.line.bottom_x)
+            if rp is not None:
+                self._g_shortfall.append(sw.sign * rp.lateral_offset)
         before = sw.state
         out = sw.step(SwitchInput(dt, pose, row_found, steer, reentry, sim))
         st.fsm_state = sw.state.value if sw.active else None
@@ -335,6 +394,12 @@ class FieldNavigator:
         if sw.state is RowSwitchState.DONE:
             self.switches.append(sw)
             self.switcher = None
+            if self._g_shortfall and sw.d_r is not None and not sw.plan.finish:
+                target = sw.d_r * sw.plan.cross_scale
+                achieved = target - float(np.median(self._g_shortfall))
+                if achieved > 0.1:
+                    self.cross_scales.append(target / achieved)  # odometry metres per true metre crossed
+            self._g_shortfall = []
             if sw.plan.finish:
                 self.outcome = "done"
                 st.behaviour, st.fsm_state = "done", None

@@ -51,7 +51,7 @@ ACTIVE_STATES = [s for s in RowSwitchState if s not in (RowSwitchState.DONE, Row
 @dataclass(frozen=True)
 class RowSwitchConfig:
     robot_length: float = 0.526  # L_R, Hexman Mark-1
-    clearance: float = 0.2  # m beyond L_R in C, so that turning on the spot keeps the wheels off the last plants
+    clearance: float = 0.5  # m beyond L_R in C: turning on the spot then keeps the wheels off the last plants
     exit_speed: float = 0.2  # A -> B -> C
     cross_speed: float = 0.2  # D -> E
     reentry_speed: float = 0.2  # F -> G
@@ -61,7 +61,8 @@ class RowSwitchConfig:
     turn_rate: float = 0.6  # rad/s at most in D and F
     turn_gain: float = 2.0  # rad/s per rad of heading error
     turn_min_rate: float = 0.05  # rad/s: keeps the last degree moving
-    turn_tolerance_deg: float = 0.75
+    turn_tolerance_deg: float = 0.4
+    stop_decel: float = 0.4  # m/s² the straight legs that end in a stop slow down with
     heading_gain: float = 1.5  # straight legs: rad/s per rad of heading error
     lateral_gain: float = 1.5  # straight legs along the row frame: rad of heading per m of lateral error
     reentry_frames: int = 6  # A: frames to look for R before using the fallback d_r
@@ -69,9 +70,7 @@ class RowSwitchConfig:
     row_frames: int = 3  # G: frames in a row with the row found
     inside: float = 0.3  # G: m inside the row (past the EOR line) to count as entered
     reentry_search: float = 3.0  # G: m driven without finding the row before giving up
-    timeouts: dict[str, float] = field(
-        default_factory=lambda: {"A": 6.0, "B": 30.0, "C": 15.0, "D": 15.0, "E": 25.0, "F": 15.0, "G": 30.0}
-    )
+    timeouts: dict[str, float] = field(default_factory=lambda: {"A": 6.0, "B": 30.0, "C": 15.0, "D": 15.0, "E": 25.0, "F": 15.0, "G": 30.0})
 
 
 @dataclass(frozen=True)
@@ -85,6 +84,7 @@ class SwitchPlan:
     bottom_view: float  # m from the robot centre to the ground at the image's bottom edge
     finish: bool = False  # last row: exit into the headland and stop
     fallback_dr: float | None = None  # d_r when no re-entry point is found (e.g. previous rows')
+    cross_scale: float = 1.0  # E drives d_r * this on odometry: the wheels' slip on the headland, learnt from earlier switches
 
 
 @dataclass(frozen=True)
@@ -128,6 +128,7 @@ class RowSwitcher:
         self._start_along: float | None = None
         self._rows_seen = 0
         self._g_start_along: float | None = None
+        self._eor_refined: float | None = None
         h = plan.row_heading
         self._u = (math.cos(h), math.sin(h))
         self._n = (-math.sin(h), math.cos(h))
@@ -141,9 +142,19 @@ class RowSwitcher:
         return (p.x - self.plan.origin[0]) * self._n[0] + (p.y - self.plan.origin[1]) * self._n[1]
 
     @property
+    def eor_along(self) -> float:
+        return self.plan.eor_along if self._eor_refined is None else self._eor_refined
+
+    def refine_eor(self, eor_along: float) -> None:
+        """A closer look at the row's end while it is still in view (A, B before the drop):
+        the EOR line's ground distance is more precise the nearer it is."""
+        if self.state in (RowSwitchState.A_EOR_DETECTED, RowSwitchState.B_EXIT_ROW) and self._drop_along is None:
+            self._eor_refined = float(eor_along)
+
+    @property
     def expected_drop_along(self) -> float:
         """Where the robot centre is when the EOR leaves the bottom of the image."""
-        return self.plan.eor_along - self.plan.bottom_view
+        return self.eor_along - self.plan.bottom_view
 
     @property
     def needs(self) -> set[str]:
@@ -171,6 +182,10 @@ class RowSwitcher:
         err = wrap_angle(heading - correction - pose.yaw)
         w = max(-0.5, min(0.5, c.heading_gain * err))
         return VelocityCommand(v, w)
+
+    def _ramp(self, v: float, remaining: float) -> float:
+        """Speed that comes to rest at the end of a leg (so the turn after it starts still)."""
+        return min(v, max(0.03, math.sqrt(2 * self.config.stop_decel * max(0.0, remaining))))
 
     def _hold_heading(self, pose: Pose2D, heading: float, v: float) -> VelocityCommand:
         err = wrap_angle(heading - pose.yaw)
@@ -274,13 +289,15 @@ class RowSwitcher:
     def _enter_headland(self, inp: SwitchInput) -> SwitchOutput:
         c, p = self.config, inp.pose
         assert self._leg_start is not None
-        if self.along(p) - self.along(self._leg_start) >= c.robot_length + c.clearance:
+        remaining = c.robot_length + c.clearance - (self.along(p) - self.along(self._leg_start))
+        if remaining <= 0:
             if self.plan.finish:
                 self._enter(RowSwitchState.DONE, p)
                 return SwitchOutput(VelocityCommand.stop(), self.state, "field complete")
             self._enter(RowSwitchState.D_TURN_1, p)
             return SwitchOutput(VelocityCommand.stop(), self.state, "in the headland")
-        return SwitchOutput(self._hold_line(p, self.plan.row_heading, 0.0, c.exit_speed), self.state)
+        v = c.exit_speed if self.plan.finish else self._ramp(c.exit_speed, remaining)
+        return SwitchOutput(self._hold_line(p, self.plan.row_heading, 0.0, v), self.state)
 
     def _turn_1(self, inp: SwitchInput) -> SwitchOutput:
         target = wrap_angle(self.plan.row_heading + self.sign * math.pi / 2)
@@ -295,13 +312,14 @@ class RowSwitcher:
         c, p = self.config, inp.pose
         assert self.d_r is not None and self._leg_start is not None
         across = self.sign * self.lateral(p)
-        if across >= self.d_r:
+        target = self.d_r * self.plan.cross_scale
+        if across >= target:
             self._enter(RowSwitchState.F_TURN_2, p)
             return SwitchOutput(VelocityCommand.stop(), self.state, f"crossed to the next row ({across:.2f} m)")
         if p.distance_to(self._leg_start) > self.d_r + 1.0:
             return self._fail(p, "row switch E: drove 1 m past d_r without reaching the next row")
         heading = wrap_angle(self.plan.row_heading + self.sign * math.pi / 2)
-        return SwitchOutput(self._hold_heading(p, heading, c.cross_speed), self.state)
+        return SwitchOutput(self._hold_heading(p, heading, self._ramp(c.cross_speed, target - across)), self.state)
 
     def _turn_2(self, inp: SwitchInput) -> SwitchOutput:
         target = wrap_angle(self.plan.row_heading + math.pi)
@@ -317,7 +335,7 @@ class RowSwitcher:
         assert self.d_r is not None
         self._rows_seen = self._rows_seen + 1 if inp.row_found else 0
         a = self.along(p)
-        if self._rows_seen >= c.row_frames and a <= self.plan.eor_along - c.inside:
+        if self._rows_seen >= c.row_frames and a <= self.eor_along - c.inside:
             self._enter(RowSwitchState.DONE, p)
             return SwitchOutput(VelocityCommand(c.reentry_speed, inp.steer or 0.0), self.state, "entered the next row")
         start = self._g_start_along if self._g_start_along is not None else a

@@ -14,8 +14,9 @@ robot's lateral offset and ΔL with offset and heading error, so the loop is a d
 second-order system for positive weights.
 
 Frames without a row, or with a line that jumps further from the tracked one than any real
-motion between frames could (TSM picking a neighbouring row), are not steered on: the last command is held briefly, then the robot slows with ω = 0, then it
-stops and the follower reports the row as lost.
+motion between frames could (TSM picking a neighbouring row), are not steered on: the last
+command is held briefly, then the robot slows with ω = 0, then it stops and the follower
+reports the row as lost.
 """
 
 from __future__ import annotations
@@ -62,14 +63,20 @@ class RowFollower:
         """Forget the row (after a takeover or a manoeuvre): the next line starts afresh."""
         self.pid.reset()
         self._filtered: tuple[float, float] | None = None
-        self._since_line = math.inf
+        self._since_line = 0.0  # a fresh start holds (still), slows, then reports, like a lost row
         self._last = VelocityCommand.stop()
         self.rejected = 0
+        self.last_line: RowLine | None = None
 
     @staticmethod
     def image_error(line: RowLine, cfg: RowFollowingConfig) -> tuple[float, float]:
         """(Δθ in rad, ΔL as a fraction of the image width)."""
         return line.angle_rad, line.offset_px / max(1, line.width)
+
+    @property
+    def tracking(self) -> bool:
+        """A row was tracked recently enough to search for it near where it was."""
+        return self._filtered is not None and self.last_line is not None and self._since_line <= self.config.hold_s + self.config.slow_s
 
     def plausible(self, line: RowLine) -> bool:
         """Could this line be the row the robot is on (or, when acquiring, one ahead of it)?
@@ -96,6 +103,7 @@ class RowFollower:
             e = c.w_angle * self._filtered[0] + c.w_offset * self._filtered[1]
             w = -self.pid.update(e, dt)
             self._since_line = 0.0
+            self.last_line = line
             self._last = VelocityCommand(v, w)
             return FollowOutput(self._last, "tracking", e)
         if line is not None and line.found:

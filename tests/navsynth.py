@@ -1,0 +1,56 @@
+"""Scripted perception for navigation tests: detections with a known row, EOR and O_F."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from navigator.geometry import CameraIntrinsics, CameraMount
+from navigator.perception.end_of_row import EndOfRow
+from navigator.perception.orientation import TurnDecision
+from navigator.perception.pipeline import Detection
+from navigator.perception.triangle_scan import RowLine
+from navigator.robot.protocols import CameraFrame
+from navigator.robot.sim.render import default_intrinsics
+
+W, H = 320, 240
+K = default_intrinsics(W, H)
+MOUNT = CameraMount()
+
+
+def v_for_distance(d: float, k: CameraIntrinsics = K, mount: CameraMount = MOUNT) -> float | None:
+    """Image row whose centre pixel sees the ground ``d`` metres ahead of the robot centre."""
+    lo, hi = 0.0, k.height - 1.0
+    if (g := mount.ground_point(k, (k.width - 1) / 2, hi)) is None or d < g[0]:
+        return None
+    for _ in range(60):
+        mid = (lo + hi) / 2
+        g = mount.ground_point(k, (k.width - 1) / 2, mid)
+        if g is None or g[0] > d:
+            lo = mid
+        else:
+            hi = mid
+    return (lo + hi) / 2
+
+
+def detection(
+    top_x: float = W / 2, bottom_x: float = W / 2, eor_y: float | None = None, turn: str = "none", found: bool = True
+) -> Detection:
+    line = RowLine(True, top_x, bottom_x, top_x, 0.0, W, H, 1.0, 1.0, 0) if found else RowLine(False, width=W, height=H)
+    eor = EndOfRow(eor_y is not None, eor_y)
+    o_f = {"left": 50.0, "right": 0.02}.get(turn, 1.0)
+    return Detection(W, H, line, eor, TurnDecision(turn, o_f, 1.0, 1.0), 0.0, None, None)
+
+
+def frame(index: int = 0, t: float = 0.0) -> CameraFrame:
+    return CameraFrame(index, t, np.zeros((H, W, 3), np.uint8), np.full((H, W), 2.0, np.float32), K)
+
+
+class NoSimilarity:
+    def set_reference(self, rgb, eor_y=None) -> int:
+        return 100
+
+    def score(self, rgb):
+        class S:
+            score = 1.0
+
+        return S()

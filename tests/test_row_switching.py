@@ -1,0 +1,187 @@
+"""The seven-state row switching machine, driven by scripted perception and an ideal robot."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from navigator.behaviour.row_switching import RowSwitchConfig, RowSwitcher, RowSwitchState, SwitchInput, SwitchPlan
+from navigator.robot.protocols import Pose2D
+
+S = RowSwitchState
+DT = 0.1
+
+
+def plan(**kw) -> SwitchPlan:
+    base = dict(side="left", row_heading=0.0, origin=(0.0, 0.0), eor_along=6.0, bottom_view=1.24)
+    base.update(kw)
+    return SwitchPlan(**base)
+
+
+class IdealRobot:
+    """Unicycle that does exactly what it is told."""
+
+    def __init__(self, pose: Pose2D) -> None:
+        self.pose = pose
+
+    def apply(self, cmd, dt=DT) -> Pose2D:
+        p = self.pose
+        yaw = p.yaw + cmd.angular * dt
+        self.pose = Pose2D(p.x + cmd.linear * dt * math.cos(yaw), p.y + cmd.linear * dt * math.sin(yaw), yaw)
+        return self.pose
+
+
+def run(sw: RowSwitcher, robot: IdealRobot, script, max_steps=2000):
+    """Step the machine; ``script(state, pose)`` returns the SwitchInput extras for that step."""
+    states, events = [sw.state], []
+    for _ in range(max_steps):
+        extra = script(sw.state, robot.pose)
+        out = sw.step(SwitchInput(DT, robot.pose, **extra))
+        if out.event:
+            events.append(out.event)
+        if states[-1] != out.state:
+            states.append(out.state)
+        if not sw.active:
+            break
+        robot.apply(out.cmd)
+    return states, events
+
+
+def good_script(next_row_y=0.6, similarity_drop_x=4.76):
+    """R of the next row at the EOR; similarity falls once the robot centre passes the point
+    where the EOR leaves the image; the row shows up again in G."""
+
+    def script(state, pose):
+        if state is S.A_EOR_DETECTED:
+            return {"row_found": True, "reentry": (6.0, next_row_y)}
+        if state is S.B_EXIT_ROW:
+            return {"similarity": 0.02 if pose.x >= similarity_drop_x else 0.6}
+        if state is S.G_REENTER:
+            return {"row_found": True, "steer": 0.0}
+        return {}
+
+    return script
+
+
+def test_full_manoeuvre_visits_every_state_in_order():
+    sw = RowSwitcher(plan())
+    robot = IdealRobot(Pose2D(3.2, 0.0, 0.0))
+    states, events = run(sw, robot, good_script())
+    assert states == [S.A_EOR_DETECTED, S.B_EXIT_ROW, S.C_ENTER_HEADLAND, S.D_TURN_1, S.E_CROSS, S.F_TURN_2, S.G_REENTER, S.DONE]
+    assert sw.d_r == pytest.approx(0.6)
+    poses = dict((s.value, p) for s, p in sw.transitions)
+    # B: the robot's front at the row's end (6 m): drop at 4.76 + blind zone (1.24 - L/2)
+    c = RowSwitchConfig()
+    assert poses["B"].x + c.robot_length / 2 == pytest.approx(6.0, abs=0.05)
+    # C: L_R + clearance further
+    assert poses["C"].x - poses["B"].x == pytest.approx(c.robot_length + c.clearance, abs=0.05)
+    # D: turned 90° left, E: d_r across, F: facing back along the row
+    assert math.degrees(poses["D"].yaw) == pytest.approx(90, abs=1)
+    assert poses["E"].y == pytest.approx(0.6, abs=0.03)
+    assert abs(math.degrees(poses["F"].yaw)) == pytest.approx(180, abs=1)
+    # G: entered the next row past its end
+    assert robot.pose.x < 6.0 - c.inside + 0.05
+    assert any("re-entry point found" in e for e in events)
+
+
+def test_right_turn_turns_clockwise():
+    sw = RowSwitcher(plan(side="right"))
+    robot = IdealRobot(Pose2D(3.2, 0.0, 0.0))
+    states, _ = run(sw, robot, good_script(next_row_y=-0.6))
+    assert states[-1] is S.DONE
+    poses = dict((s.value, p) for s, p in sw.transitions)
+    assert math.degrees(poses["D"].yaw) == pytest.approx(-90, abs=1)
+    assert poses["E"].y == pytest.approx(-0.6, abs=0.03)
+
+
+def test_heading_targets_come_from_the_row_frame_not_the_robot():
+    # the robot is 4° off the row at A: the turns still square up to the row
+    sw = RowSwitcher(plan())
+    robot = IdealRobot(Pose2D(3.2, 0.0, math.radians(4)))
+    run(sw, robot, good_script())
+    poses = dict((s.value, p) for s, p in sw.transitions)
+    assert math.degrees(poses["D"].yaw) == pytest.approx(90, abs=1)
+
+
+def test_last_row_exits_into_the_headland_and_stops():
+    sw = RowSwitcher(plan(finish=True))
+    robot = IdealRobot(Pose2D(3.2, 0.0, 0.0))
+    states, events = run(sw, robot, good_script())
+    assert states == [S.A_EOR_DETECTED, S.B_EXIT_ROW, S.C_ENTER_HEADLAND, S.DONE]
+    assert "field complete" in events
+
+
+def test_no_reentry_point_and_no_fallback_fails_with_a_cause():
+    sw = RowSwitcher(plan())
+    states, _ = run(sw, IdealRobot(Pose2D(3.2, 0.0, 0.0)), lambda s, p: {"row_found": True})
+    assert states[-1] is S.FAILED
+    assert sw.failure == "re-entry failed: no next row in view"
+
+
+def test_no_reentry_point_uses_the_fallback_d_r():
+    sw = RowSwitcher(plan(fallback_dr=0.55))
+    script = good_script()
+    states, events = run(sw, IdealRobot(Pose2D(3.2, 0.0, 0.0)), lambda s, p: {} if s is S.A_EOR_DETECTED else script(s, p))
+    assert states[-1] is S.DONE and sw.d_r == 0.55
+    assert any("from earlier rows" in e for e in events)
+
+
+def test_implausible_d_r_is_rejected():
+    sw = RowSwitcher(plan(fallback_dr=0.6))
+    script = good_script(next_row_y=3.0)  # 3 m across: not the next row
+    states, events = run(sw, IdealRobot(Pose2D(3.2, 0.0, 0.0)), script)
+    assert any("rejected" in e for e in events) and sw.d_r == 0.6
+
+
+def test_similarity_dropping_far_too_early_is_not_believed():
+    sw = RowSwitcher(plan())
+    robot = IdealRobot(Pose2D(3.2, 0.0, 0.0))
+    run(sw, robot, good_script(similarity_drop_x=3.3))
+    b = dict((s.value, p) for s, p in sw.transitions)["B"]
+    assert b.x > 5.0  # not 2 m short of the row's end
+
+
+def test_similarity_that_never_drops_hands_over_to_odometry():
+    sw = RowSwitcher(plan())
+    robot = IdealRobot(Pose2D(3.2, 0.0, 0.0))
+    _, events = run(sw, robot, good_script(similarity_drop_x=99.0))
+    assert "similarity did not drop: end of row by odometry" in events
+    b = dict((s.value, p) for s, p in sw.transitions)["B"]
+    c = RowSwitchConfig()
+    assert b.x + c.robot_length / 2 == pytest.approx(6.0 + c.similarity_max_extra, abs=0.05)
+
+
+def test_reentry_without_a_row_in_view_fails():
+    script = good_script()
+    sw = RowSwitcher(plan())
+    states, _ = run(sw, IdealRobot(Pose2D(3.2, 0.0, 0.0)), lambda s, p: {} if s is S.G_REENTER else script(s, p))
+    assert states[-1] is S.FAILED and sw.failure == "re-entry failed: no row in view"
+
+
+@pytest.mark.parametrize("state", ["A", "B", "C", "D", "E", "F", "G"])
+def test_every_state_times_out_with_a_named_failure(state):
+    timeouts = {s: 1e9 for s in "ABCDEFG"}
+    timeouts[state] = 0.5
+    cfg = RowSwitchConfig(timeouts=timeouts, reentry_frames=10**6)
+    sw = RowSwitcher(plan(), cfg)
+    robot = IdealRobot(Pose2D(3.2, 0.0, 0.0))
+    script = good_script()
+
+    def stuck(s, p):
+        # in the state under test the robot makes no progress (a stuck wheel, no perception)
+        return {} if s.value == state else script(s, p)
+
+    for _ in range(5000):
+        out = sw.step(SwitchInput(DT, robot.pose, **stuck(sw.state, robot.pose)))
+        if not sw.active:
+            break
+        if sw.state.value != state:
+            robot.apply(out.cmd)
+    assert sw.state is S.FAILED
+    assert sw.failure.startswith(f"row switch {state}: timed out")
+
+
+def test_side_must_be_left_or_right():
+    with pytest.raises(ValueError):
+        RowSwitcher(plan(side="up"))
