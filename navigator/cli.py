@@ -141,6 +141,55 @@ def _cmd_trial(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_serve(args: argparse.Namespace) -> int:
+    import os
+    import secrets
+
+    from navigator.robot.sim.field import FieldConfigError, load_field_config
+
+    if args.robot != "sim":
+        raise UsageError("only the simulated robot (--robot sim) is available in this version")
+    try:
+        load_field_config(args.field)
+    except FieldConfigError as exc:
+        raise UsageError(str(exc)) from exc
+    for name in ("port", "viser_port", "rerun_port", "rerun_grpc_port"):
+        v = getattr(args, name)
+        if v is not None and not (1 <= v <= 65535):
+            raise UsageError(f"--{name.replace('_', '-')} must be a port number (1-65535)")
+    data = Path(args.data)
+    if data.exists() and not data.is_dir():
+        raise UsageError(f"--data {data} exists and is not a folder")
+    token = args.token or os.environ.get("ROWNAV_TOKEN")
+    generated = token is None
+    if generated:
+        token = secrets.token_urlsafe(16)
+    try:
+        import uvicorn
+
+        from server.app import ServeSettings, create_app
+    except ImportError as exc:
+        raise UsageError(f"the supervisor needs its packages ({exc.name}): run ./scripts/setup.sh") from exc
+    settings = ServeSettings(
+        token=token,
+        data=data,
+        field=args.field,
+        seed=args.seed,
+        host=args.host,
+        port=args.port,
+        viser_port=None if args.no_viser else args.viser_port,
+        rerun_web_port=None if args.no_rerun else args.rerun_port,
+        rerun_grpc_port=None if args.no_rerun else args.rerun_grpc_port,
+    )
+    app = create_app(settings)
+    url = f"http://{args.host}:{args.port}/"
+    print(f"rownav: dashboard at {url}  (simulated robot, field {args.field}, seed {args.seed})", flush=True)
+    if generated:
+        print(f"rownav: control token (printed once; set --token or ROWNAV_TOKEN to choose one): {token}", flush=True)
+    uvicorn.run(app, host=args.host, port=args.port, log_level="warning")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rownav", description="Vision-based navigation for arable fields")
     sub = p.add_subparsers(dest="command", required=True)
@@ -194,6 +243,26 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--jobs", type=int, default=None, help="parallel processes (default: one per core)")
     tr.add_argument("--no-record", action="store_true", help="write no rerun recordings")
     tr.set_defaults(func=_cmd_trial)
+
+    sv = sub.add_parser(
+        "serve",
+        help="the supervisor and operator dashboard with the simulated robot",
+        description="Start the navigator process with the simulated robot, the FastAPI supervisor with the dashboard, "
+        "and the viser and rerun views.",
+    )
+    sv.add_argument("--robot", default="sim", choices=["sim"], help="robot to drive (default: sim)")
+    sv.add_argument("--field", default="paper-sugar-beet", help="preset name or FieldConfig TOML (default: paper-sugar-beet)")
+    sv.add_argument("--seed", type=int, default=0, help="field seed (default 0)")
+    sv.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)")
+    sv.add_argument("--port", type=int, default=8000, help="dashboard and API port (default 8000)")
+    sv.add_argument("--token", default=None, help="control token (default: $ROWNAV_TOKEN, else a random one, printed once)")
+    sv.add_argument("--data", default="runs", help="folder for runs and recordings (default ./runs)")
+    sv.add_argument("--viser-port", type=int, default=8081, help="viser 3D view port (default 8081)")
+    sv.add_argument("--rerun-port", type=int, default=9090, help="rerun web viewer port (default 9090)")
+    sv.add_argument("--rerun-grpc-port", type=int, default=9876, help="rerun live data port (default 9876)")
+    sv.add_argument("--no-viser", action="store_true", help="no viser 3D view")
+    sv.add_argument("--no-rerun", action="store_true", help="no live rerun viewer (recordings are still written)")
+    sv.set_defaults(func=_cmd_serve)
 
     t = sub.add_parser("train", help="train the crop-row skeleton U-Net")
     t.add_argument("--data", action="append", help="training folder(s) in CRDLD layout (default: shared train split)")

@@ -118,6 +118,8 @@ class PerceptionMsg(_State):
     dtheta_deg: float | None = None  # Δθ
     dl_px: float | None = None  # ΔL_x2
     eor_y: float | None = None  # EOR line
+    lateral_m: float | None = None  # the robot's cross-track offset from the row seen by the camera (left positive)
+    heading_error_deg: float | None = None  # and its heading error against the row (turned left positive)
     eor_distance_m: float | None = None
     eor_doubted: bool = False
     reentry: tuple[float, float] | None = None  # R

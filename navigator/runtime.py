@@ -318,6 +318,8 @@ class Navigator:
                 update=dict(
                     eor_distance_m=st.eor_distance if det is not None else None,
                     eor_doubted=st.eor_doubted,
+                    lateral_m=st.lateral_m if det is not None else None,
+                    heading_error_deg=st.heading_error_deg if det is not None else None,
                     reentry=st.reentry_px,
                     d_r=st.d_r,
                     similarity=st.similarity,

@@ -92,6 +92,8 @@ class FieldStatus:
     votes: dict[str, int] = field(default_factory=dict)
     row_length: float | None = None
     view: RowView | None = None  # this step's trusted row (None: no frame or no row)
+    lateral_m: float | None = None  # camera-based cross-track estimate: robot left of the row positive
+    heading_error_deg: float | None = None
 
 
 @dataclass(frozen=True)
@@ -201,6 +203,7 @@ class FieldNavigator:
         rp = row_pose_from_image_line(self.k.scaled(view.width, view.height), self.mount, ln.top_x, ln.bottom_x)
         if rp is None:
             return
+        self.status.lateral_m, self.status.heading_error_deg = rp.lateral_offset, math.degrees(rp.heading_error)
         heading = wrap_angle(pose.yaw - rp.heading_error)
         nx, ny = -math.sin(heading), math.cos(heading)
         self._row_samples.append((heading, pose.x - rp.lateral_offset * nx, pose.y - rp.lateral_offset * ny))
@@ -228,6 +231,7 @@ class FieldNavigator:
             self.row_start = (pose.x, pose.y)
         view = self._row_view(det)
         st.view = view
+        st.lateral_m = st.heading_error_deg = None
         line = view.line if view is not None else None
         if view is not None:
             self._observe_row(pose, view)

@@ -1,0 +1,103 @@
+"""The dashboard in real headless Chromium (Debian's package, driven by Playwright): the page
+loads, the camera streams, Start moves the robot, the FSM badge changes, the takeover pad
+drives while held and stops on release, the e-stop latches."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import time
+
+import pytest
+
+from tests.serverutil import Server, wait_for
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+if CHROMIUM is None:
+    if os.environ.get("CI"):
+        raise RuntimeError("CI needs Debian's chromium for the browser tests (.ci/run installs it)")
+    pytest.skip("needs Debian's chromium (apt-get install chromium) for the browser tests", allow_module_level=True)
+
+playwright_api = pytest.importorskip("playwright.sync_api")
+
+
+@pytest.fixture(scope="module")
+def srv(tmp_path_factory):
+    s = Server(tmp_path_factory.mktemp("browser") / "runs", token="browser-token", viser=True)
+    yield s
+    s.close()
+
+
+@pytest.fixture(scope="module")
+def page(srv):
+    with playwright_api.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"])
+        ctx = browser.new_context(viewport={"width": 1400, "height": 1000})
+        pg = ctx.new_page()
+        pg.goto(srv.url + "/")
+        yield pg
+        browser.close()
+
+
+def text(page, sel: str) -> str:
+    return page.locator(sel).inner_text().strip()
+
+
+def test_page_loads_with_camera_and_map(page, srv):
+    page.wait_for_function("document.getElementById('mode-badge').textContent === 'idle'", timeout=15000)
+    # the MJPEG camera shows frames
+    page.wait_for_function("document.getElementById('camera').naturalWidth > 0", timeout=15000)
+    assert page.evaluate("document.getElementById('camera').naturalWidth") == 480
+    assert page.locator("#btn-estop").is_visible()
+    # the field map drew the rows
+    page.wait_for_function("document.getElementById('map').getContext('2d').getImageData(0,0,560,360).data.some(v => v > 0)")
+    assert srv.token not in page.content()
+
+
+def test_start_moves_the_robot_and_the_fsm_badge_changes(page, srv):
+    page.fill("#token-input", srv.token)
+    page.click("#token-save")
+    assert page.locator("#token-ok").is_visible()
+    x0 = srv.state()["pose_true"]["x"]
+    page.click("#btn-start")
+    page.wait_for_function("document.getElementById('mode-badge').textContent === 'auto'", timeout=10000)
+    wait_for(lambda: srv.state()["pose_true"]["x"] > x0 + 0.15, timeout=15)
+    page.wait_for_function("document.getElementById('fsm-badge').textContent.startsWith('switch')", timeout=30000)
+    assert text(page, "#fsm-badge").lower().startswith("switch ")  # shown upper-case by the CSS
+
+
+def test_takeover_pad_drives_while_held_and_stops_on_release(page, srv):
+    box = page.locator("#pad").bounding_box()
+    cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    page.mouse.move(cx, cy - box["height"] * 0.35)  # forward
+    page.mouse.down()
+    s = wait_for(lambda: (st := srv.state())["mode"] == "manual" and st["cmd"]["v"] > 0.1 and st, timeout=5)
+    assert s["manual_by"].startswith("op-")
+    time.sleep(0.6)  # held: keeps driving past the 0.3 s dead-man time
+    assert srv.state()["cmd"]["v"] > 0.1
+    page.mouse.up()
+    t0 = time.monotonic()
+    wait_for(lambda: srv.state()["cmd"]["v"] == 0.0, timeout=2, interval=0.02)
+    assert time.monotonic() - t0 < 0.6
+    page.click("#btn-release")
+    page.wait_for_function("document.getElementById('mode-badge').textContent === 'auto'", timeout=5000)
+
+
+def test_estop_latches_in_the_page(page, srv, tmp_path):
+    page.click("#btn-estop")
+    page.wait_for_function("document.getElementById('mode-badge').textContent === 'estop'", timeout=5000)
+    assert page.locator("#estop-banner").is_visible()
+    assert page.locator("#btn-start").is_disabled()
+    # even a direct request cannot restart it
+    status = page.evaluate(
+        "async (t) => (await fetch('/api/start', {method: 'POST', headers: {Authorization: 'Bearer ' + t}})).status", srv.token
+    )
+    assert status == 409
+    assert srv.state()["mode"] == "estop" and srv.state()["cmd"]["v"] == 0
+    page.screenshot(path=str(tmp_path / "dashboard-estop.png"))
+    page.click("#btn-estop-reset")
+    page.wait_for_function("document.getElementById('mode-badge').textContent === 'idle'", timeout=5000)
+    assert not page.locator("#estop-banner").is_visible()
+    # the run ended: its figures and recording appear
+    page.wait_for_function("document.querySelector('#recordings tbody').children.length > 0", timeout=15000)

@@ -1,0 +1,235 @@
+"""The supervisor on a real uvicorn server: API, auth, teleop rules, e-stop, recordings,
+streams, and a navigator process that dies or hangs."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+import signal
+import time
+
+import httpx
+import pytest
+
+from tests.serverutil import Server, wait_for
+
+
+@pytest.fixture(scope="module")
+def srv(tmp_path_factory):
+    s = Server(tmp_path_factory.mktemp("serve") / "runs")
+    yield s
+    s.close()
+
+
+def mode(srv) -> str:
+    return srv.state()["mode"]
+
+
+def test_health_and_state_keys(srv):
+    assert srv.client.get("/api/health").json()["status"] == "ok"
+    s = srv.state()
+    for key in ("mode", "fsm_state", "row_index", "direction", "pose", "cmd", "perception", "navigator_pid", "fps", "recording", "event"):
+        assert key in s, key
+    assert set(s["pose"]) == {"x", "y", "yaw"} and set(s["cmd"]) == {"v", "w"}
+    for key in ("A", "P_r", "dtheta", "dL", "EOR", "similarity"):
+        assert key in s["perception"], key
+    assert s["mode"] == "idle" and s["navigator_pid"] > 0
+
+
+def test_control_needs_the_token(srv):
+    assert srv.post("/api/start", headers={}).status_code == 401
+    assert srv.post("/api/start", headers={"Authorization": "Bearer wrong"}).status_code == 401
+    assert srv.post("/api/estop", headers={"Authorization": "Basic abc"}).status_code == 401
+    assert srv.post("/api/teleop", json={"v": 0, "w": 0}, headers={}).status_code == 401
+    assert mode(srv) == "idle"
+    # read-only endpoints need none
+    assert srv.client.get("/api/recordings").status_code == 200
+
+
+def test_teleop_values_are_checked(srv):
+    assert srv.post("/api/teleop", json={"v": 5.0, "w": 0.0}).status_code == 422
+    assert srv.post("/api/teleop", json={"v": 0.0, "w": -9.0}).status_code == 422
+    assert srv.post("/api/teleop", json={"v": 0.1}).status_code == 422
+    bad = srv.client.post("/api/teleop", content='{"v": NaN, "w": 0}', headers={**srv.auth(), "Content-Type": "application/json"})
+    assert bad.status_code == 422
+    assert srv.post("/api/teleop", json={"v": "fast", "w": 0}).status_code == 422
+    # valid but not in manual mode: refused by the navigator
+    r = srv.post("/api/teleop", json={"v": 0.1, "w": 0.0})
+    assert r.status_code == 409 and "not in manual mode" in r.json()["message"]
+
+
+def test_start_moves_the_robot_and_pause_resume(srv):
+    x0 = srv.state()["pose_true"]["x"]
+    r = srv.post("/api/start")
+    assert r.status_code == 200 and r.json()["accepted"]
+    wait_for(lambda: srv.state()["pose_true"]["x"] > x0 + 0.1, timeout=10)
+    assert srv.state()["recording"].endswith("run.rrd")
+    assert srv.post("/api/pause").status_code == 200
+    wait_for(lambda: mode(srv) == "paused" and srv.state()["cmd"]["v"] == 0)
+    assert srv.post("/api/pause").status_code == 409  # not in auto any more
+    assert srv.post("/api/resume").json()["mode"] == "auto"
+
+
+def test_takeover_teleop_deadman_and_one_operator(srv):
+    assert srv.post("/api/takeover", operator="alice").status_code == 200
+    other = srv.post("/api/takeover", operator="bob")
+    assert other.status_code == 409 and "held by alice" in other.json()["message"]
+    assert srv.post("/api/teleop", json={"v": 0.1, "w": 0.0}, operator="bob").status_code == 409
+    assert srv.post("/api/teleop", json={"v": 0.2, "w": 0.1}, operator="alice").status_code == 200
+    s = wait_for(lambda: (st := srv.state())["cmd"]["v"] == 0.2 and st, timeout=2)
+    assert s["mode"] == "manual" and s["manual_by"] == "alice"
+    # hold-to-drive: no teleop for 0.3 s -> zero velocity
+    t0 = time.monotonic()
+    wait_for(lambda: srv.state()["cmd"]["v"] == 0.0, timeout=2, interval=0.02)
+    assert time.monotonic() - t0 < 1.0
+    r = srv.post("/api/release", operator="alice")
+    assert r.status_code == 200 and r.json()["mode"] == "auto"
+
+
+def test_estop_latches_until_reset(srv):
+    assert srv.post("/api/estop").status_code == 200
+    wait_for(lambda: mode(srv) == "estop" and srv.state()["cmd"]["v"] == 0)
+    r = srv.post("/api/start")
+    assert r.status_code == 409 and "e-stop" in r.json()["message"]
+    assert srv.post("/api/takeover").status_code == 409
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 0.5:  # stays latched, state after state
+        assert mode(srv) == "estop"
+    assert srv.post("/api/estop/reset").status_code == 200
+    wait_for(lambda: mode(srv) == "idle", timeout=2)
+
+
+def test_recordings_are_listed_downloaded_and_readable(srv, tmp_path):
+    runs = wait_for(lambda: [r for r in srv.client.get("/api/recordings").json() if r["outcome"] != "running"], timeout=10)
+    r = runs[0]
+    for key in ("id", "start", "field", "duration_s", "outcome", "coverage_pct", "rrd_bytes"):
+        assert key in r, key
+    assert r["field"] == "tiny" and r["outcome"] == "estop" and r["rrd_bytes"] > 0
+    d = srv.client.get(f"/api/recordings/{r['id']}")
+    assert d.status_code == 200 and len(d.content) == r["rrd_bytes"]
+    path = tmp_path / "run.rrd"
+    path.write_bytes(d.content)
+    from rerun.chunk import RrdReader
+
+    schema = str(RrdReader(path).store().schema())
+    assert "Entity path: /camera/image\n" in schema and "Entity path: /fsm\n" in schema
+
+
+@pytest.mark.parametrize("bad", ["..", "%2e%2e", "..%2F..%2Fetc%2Fpasswd", "%2Fetc%2Fpasswd", "nope", ".hidden", "a%00b"])
+def test_no_path_outside_the_data_folder(srv, bad):
+    r = srv.client.get(f"/api/recordings/{bad}")
+    assert r.status_code == 404
+    assert b"root:" not in r.content
+
+
+def test_state_websocket_pushes_at_ten_hertz(srv):
+    import websockets
+
+    async def count() -> tuple[int, float, dict]:
+        async with websockets.connect(srv.url.replace("http", "ws") + "/ws/state") as ws:
+            t0 = time.monotonic()
+            n, last = 0, None
+            while time.monotonic() - t0 < 2.0:
+                last = json.loads(await ws.recv())
+                n += 1
+            return n, time.monotonic() - t0, last
+
+    n, dt, last = asyncio.run(count())
+    assert n / dt >= 10.0
+    assert last["mode"] in ("idle", "auto") and "perception" in last
+
+
+def test_camera_stream_sends_jpeg_frames(srv):
+    with srv.client.stream("GET", "/stream/camera.mjpg") as r:
+        assert r.headers["content-type"].startswith("multipart/x-mixed-replace")
+        buf = b""
+        for chunk in r.iter_bytes():
+            buf += chunk
+            if buf.count(b"--rownavframe") >= 3:
+                break
+    assert buf.startswith(b"--rownavframe") and b"\xff\xd8" in buf  # JPEG start of image
+
+
+def test_killed_navigator_is_a_fault_within_a_second_and_start_begins_afresh(srv):
+    assert srv.post("/api/start").status_code == 200
+    wait_for(lambda: srv.state()["cmd"]["v"] > 0, timeout=10)
+    pid = srv.state()["navigator_pid"]
+    t0 = time.monotonic()
+    os.kill(pid, signal.SIGKILL)
+    s = wait_for(lambda: (st := srv.state())["mode"] == "fault" and st, timeout=3, interval=0.02)
+    assert time.monotonic() - t0 <= 1.0
+    assert s["cmd"] == {"v": 0.0, "w": 0.0} and "exited" in s["cause"] and s["navigator_pid"] is None
+    assert not s["lamps"]["heartbeat"]
+    r = srv.post("/api/start")
+    assert r.status_code == 200 and r.json()["accepted"]
+    s = wait_for(lambda: (st := srv.state())["mode"] == "auto" and st, timeout=30)
+    assert s["navigator_pid"] not in (None, pid)
+    srv.post("/api/stop")
+
+
+def test_a_hung_navigator_is_killed(tmp_path):
+    from server.navproc import NavProcConfig
+    from server.supervisor import Supervisor
+    from tests.hang_target import hang_main
+
+    async def scenario() -> tuple[str, float, bool]:
+        sup = Supervisor(NavProcConfig(field="tiny", data=str(tmp_path)), target=hang_main, heartbeat_timeout=1.0)
+        await sup.start()
+        t_hello = None
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 30:
+            if sup.snap.hello is not None and t_hello is None:
+                t_hello = time.monotonic()
+            if sup.snap.fault:
+                break
+            await asyncio.sleep(0.02)
+        took = time.monotonic() - (t_hello or t0)
+        alive = sup.proc is not None and sup.proc.is_alive()
+        cause = sup.snap.fault or ""
+        await sup.stop()
+        return cause, took, alive
+
+    cause, took, alive = asyncio.run(scenario())
+    assert "not answering" in cause and "killed" in cause
+    assert took < 1.6 and not alive
+
+
+def test_a_navigator_that_crashes_at_start_is_reported(tmp_path):
+    from server.navproc import NavProcConfig
+    from server.supervisor import Supervisor
+    from tests.hang_target import crash_main
+
+    async def scenario() -> str:
+        sup = Supervisor(NavProcConfig(field="tiny", data=str(tmp_path)), target=crash_main)
+        await sup.start()
+        t0 = time.monotonic()
+        while not sup.snap.fault and time.monotonic() - t0 < 20:
+            await asyncio.sleep(0.02)
+        await sup.stop()
+        return sup.snap.fault or ""
+
+    assert "exit code 3" in asyncio.run(scenario())
+
+
+def test_serve_rejects_bad_arguments(tmp_path, capsys):
+    from navigator.cli import main
+
+    assert main(["serve", "--field", "no-such-field"]) == 2
+    assert "unknown field preset" in capsys.readouterr().err
+    assert main(["serve", "--port", "70000"]) == 2
+    f = tmp_path / "file"
+    f.write_text("x")
+    assert main(["serve", "--data", str(f)]) == 2
+    assert "not a folder" in capsys.readouterr().err
+
+
+def test_the_dashboard_page_is_served(srv):
+    r = srv.client.get("/")
+    assert r.status_code == 200 and "E-STOP" in r.text and srv.token not in r.text
+    assert srv.client.get("/web/app.js").status_code == 200
+    cfg = srv.client.get("/api/config").json()
+    assert cfg["max_linear"] == 1.0 and "viser_url" in cfg
+    field = srv.client.get("/api/field").json()
+    assert len(field["rows"]) == 4
+    assert isinstance(httpx.get(srv.url + "/api/track").json()["points"], list)

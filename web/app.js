@@ -1,0 +1,338 @@
+// rownav operator dashboard: live state over a WebSocket, the camera as MJPEG, controls over
+// the token-protected API. Plain ES module, no build step.
+
+const $ = (id) => document.getElementById(id);
+const state = { last: null, field: null, track: [], timeline: [], plots: [], config: null, teleop: null, manualMine: false };
+const operator = localStorage.getItem("rownav-operator") || `op-${Math.random().toString(36).slice(2, 6)}`;
+localStorage.setItem("rownav-operator", operator);
+const STATE_COLOURS = { following: "#78be5a", A: "#e69f00", B: "#56b4e9", C: "#009e73", D: "#f0e442", E: "#0072b2", F: "#d55e00", G: "#cc79a7",
+  idle: "#aaaaaa", manual: "#4682dc", paused: "#f0c83c", estop: "#dc2828", fault: "#c85014", done: "#2878c8" };
+
+// ---- token and commands ------------------------------------------------------------------
+function token() { return sessionStorage.getItem("rownav-token") || ""; }
+function showTokenState() {
+  const ok = !!token();
+  $("token-form").hidden = ok;
+  $("token-ok").hidden = !ok;
+}
+$("token-form").addEventListener("submit", (e) => {
+  e.preventDefault();
+  const t = $("token-input").value.trim();
+  if (t) sessionStorage.setItem("rownav-token", t);
+  $("token-input").value = "";
+  showTokenState();
+});
+$("token-clear").addEventListener("click", (e) => { e.preventDefault(); sessionStorage.removeItem("rownav-token"); showTokenState(); });
+
+let toastTimer = null;
+function toast(text, error = false) {
+  const t = $("toast");
+  t.textContent = text;
+  t.className = error ? "toast error" : "toast";
+  t.hidden = false;
+  clearTimeout(toastTimer);
+  toastTimer = setTimeout(() => { t.hidden = true; }, 2500);
+}
+
+async function api(path, body = null, quiet = false) {
+  if (!token()) { toast("enter the control token first", true); return null; }
+  try {
+    const r = await fetch(path, {
+      method: "POST",
+      headers: { "Authorization": `Bearer ${token()}`, "X-Operator": operator, "Content-Type": "application/json" },
+      body: body ? JSON.stringify(body) : null,
+    });
+    const data = await r.json().catch(() => ({}));
+    if (r.status === 401) { sessionStorage.removeItem("rownav-token"); showTokenState(); toast("wrong token", true); return null; }
+    if (!r.ok) { if (!quiet) toast(data.message || data.detail || `refused (${r.status})`, true); return null; }
+    if (!quiet && data.message && data.message !== "teleop") toast(data.message);
+    return data;
+  } catch (err) {
+    if (!quiet) toast(`supervisor unreachable: ${err}`, true);
+    return null;
+  }
+}
+$("btn-start").onclick = () => api("/api/start");
+$("btn-pause").onclick = () => api("/api/pause");
+$("btn-resume").onclick = () => api("/api/resume");
+$("btn-stop").onclick = () => api("/api/stop");
+$("btn-takeover").onclick = () => api("/api/takeover");
+$("btn-release").onclick = () => { stopTeleop(); api("/api/release"); };
+$("btn-estop").onclick = () => api("/api/estop");
+$("btn-estop-reset").onclick = () => api("/api/estop/reset");
+document.addEventListener("keydown", (e) => {
+  if (e.code === "Space" && e.target.tagName !== "INPUT") { e.preventDefault(); api("/api/estop"); }
+});
+
+// ---- takeover pad: drives while held, stops on release -------------------------------------
+const pad = $("pad");
+function setTeleop(v, w) {
+  const lim = state.config || { max_linear: 1.0, max_angular: 1.5 };
+  const vv = Math.max(-0.5, Math.min(0.5, v)) * Math.min(1, lim.max_linear / 0.5);
+  const ww = Math.max(-1.0, Math.min(1.0, w)) * Math.min(1, lim.max_angular / 1.0);
+  state.teleop = { v: vv, w: ww };
+}
+async function beginTeleop() {
+  if (state.teleopTimer) return;
+  const mode = state.last && state.last.mode;
+  if (mode !== "manual" || state.last.manual_by !== operator) {
+    const r = await api("/api/takeover");
+    if (!r) return;
+  }
+  pad.classList.add("active");
+  const send = () => { if (state.teleop) api("/api/teleop", state.teleop, true); };
+  send();
+  state.teleopTimer = setInterval(send, 100);  // well inside the 0.3 s dead-man time
+}
+function stopTeleop() {
+  if (state.teleopTimer) { clearInterval(state.teleopTimer); state.teleopTimer = null; }
+  if (pad.classList.contains("active")) api("/api/teleop", { v: 0, w: 0 }, true);
+  state.teleop = null;
+  pad.classList.remove("active");
+  $("pad-dot").style.left = "87px"; $("pad-dot").style.top = "87px";
+}
+function padVector(e) {
+  const r = pad.getBoundingClientRect();
+  const dx = (e.clientX - r.left) / r.width * 2 - 1, dy = (e.clientY - r.top) / r.height * 2 - 1;
+  $("pad-dot").style.left = `${(dx + 1) / 2 * r.width - 13}px`;
+  $("pad-dot").style.top = `${(dy + 1) / 2 * r.height - 13}px`;
+  setTeleop(-dy * 0.5, -dx * 1.0);
+}
+pad.addEventListener("pointerdown", (e) => { pad.setPointerCapture(e.pointerId); padVector(e); beginTeleop(); });
+pad.addEventListener("pointermove", (e) => { if (state.teleopTimer || pad.hasPointerCapture(e.pointerId)) padVector(e); });
+for (const ev of ["pointerup", "pointercancel", "lostpointercapture"]) pad.addEventListener(ev, stopTeleop);
+const keys = new Set();
+const KEYMAP = { ArrowUp: [1, 0], KeyW: [1, 0], ArrowDown: [-1, 0], KeyS: [-1, 0], ArrowLeft: [0, 1], KeyA: [0, 1], ArrowRight: [0, -1], KeyD: [0, -1] };
+function keyTeleop() {
+  let v = 0, w = 0;
+  for (const k of keys) { v += KEYMAP[k][0]; w += KEYMAP[k][1]; }
+  setTeleop(0.3 * Math.sign(v), 0.6 * Math.sign(w));
+}
+document.addEventListener("keydown", (e) => {
+  if (!(e.code in KEYMAP) || e.target.tagName === "INPUT") return;
+  e.preventDefault();
+  if (keys.has(e.code)) return;
+  keys.add(e.code); keyTeleop(); beginTeleop();
+});
+document.addEventListener("keyup", (e) => {
+  if (!(e.code in KEYMAP)) return;
+  keys.delete(e.code);
+  if (keys.size === 0) stopTeleop(); else keyTeleop();
+});
+window.addEventListener("blur", () => { keys.clear(); stopTeleop(); });
+
+// ---- camera --------------------------------------------------------------------------------
+$("camera").addEventListener("error", () => setTimeout(() => { $("camera").src = `/stream/camera.mjpg?t=${Date.now()}`; }, 1000));
+
+// ---- live state -----------------------------------------------------------------------------
+function connect() {
+  const ws = new WebSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws/state`);
+  ws.onmessage = (m) => update(JSON.parse(m.data));
+  ws.onclose = () => { $("event").textContent = "connection lost: reconnecting…"; setTimeout(connect, 1000); };
+}
+
+function fmt(v, nd = 2) { return v === null || v === undefined ? "–" : Number(v).toFixed(nd); }
+
+function update(s) {
+  const prev = state.last;
+  state.last = s;
+  const mode = s.mode;
+  $("mode-badge").textContent = mode; $("mode-badge").className = `badge mode-${mode}`;
+  const fsm = s.fsm_state ? `switch ${s.fsm_state}` : (s.behaviour || "idle").replace("_", " ");
+  $("fsm-badge").textContent = fsm;
+  $("fsm-badge").style.background = STATE_COLOURS[s.fsm_state || (s.behaviour === "row_following" ? "following" : mode)] || "#3b4d45";
+  $("row-index").textContent = `${(s.row_index || 0) + 1}`;
+  $("direction").textContent = s.direction ? `${s.direction}${s.direction_source ? " (" + s.direction_source + ")" : ""}` : "–";
+  $("event").textContent = s.event || "";
+  for (const [k, on] of Object.entries(s.lamps || {})) { const el = $(`lamp-${k}`); if (el) el.classList.toggle("on", !!on); }
+  $("fps").textContent = fmt(s.fps, 1);
+  $("cmd-v").textContent = fmt(s.cmd.v); $("cmd-w").textContent = fmt(s.cmd.w);
+  const p = s.perception || {};
+  $("dtheta").textContent = fmt(p.dtheta, 1); $("dl").textContent = fmt(p.dL, 0);
+  $("eor").textContent = p.eor_distance_m != null ? `${fmt(p.eor_distance_m, 1)} m` : "–";
+  $("similarity").textContent = fmt(p.similarity, 2);
+  $("latency").textContent = s.latency_s != null ? fmt(1000 * s.latency_s, 0) : "–";
+  $("estop-banner").hidden = mode !== "estop";
+  const manualMine = mode === "manual" && s.manual_by === operator;
+  $("btn-start").disabled = ["auto", "paused", "manual", "estop"].includes(mode);
+  $("btn-pause").disabled = mode !== "auto";
+  $("btn-resume").disabled = mode !== "paused";
+  $("btn-stop").disabled = mode === "idle";
+  $("btn-release").disabled = mode !== "manual";
+  $("btn-takeover").disabled = mode === "estop" || (mode === "manual" && !manualMine);
+  $("btn-takeover").title = mode === "manual" && !manualMine ? `manual control is held by ${s.manual_by}` : "";
+  lightbar(p);
+  if (s.t !== undefined && (!prev || s.t !== prev.t)) {
+    state.plots.push([s.t, p.dtheta, p.dL, s.cmd.w]);
+    while (state.plots.length && s.t - state.plots[0][0] > 30) state.plots.shift();
+    const label = s.fsm_state || (s.behaviour === "row_following" ? "following" : mode);
+    const tl = state.timeline;
+    if (!tl.length || tl[tl.length - 1][1] !== label) tl.push([s.t, label]);
+    while (tl.length > 2 && s.t - tl[1][0] > 120) tl.shift();
+    const pt = s.pose_true || s.pose;
+    if (["auto", "paused", "manual"].includes(mode)) {
+      const last = state.track[state.track.length - 1];
+      if (!last || Math.hypot(last[0] - pt.x, last[1] - pt.y) > 0.02) state.track.push([pt.x, pt.y]);
+    }
+  }
+  if (prev && prev.mode !== "auto" && mode === "auto" && ["idle", "done", "fault", "estop"].includes(prev.mode)) state.track = [];
+  if (s.last_run && (!prev || !prev.last_run || prev.last_run.id !== s.last_run.id)) { figures(s.last_run); recordings(); }
+  drawPlots(); drawMap(); drawTimeline();
+}
+
+function lightbar(p) {
+  const bar = $("lightbar");
+  if (!bar.children.length) for (let i = 0; i < 25; i++) { const e = document.createElement("i"); if (i === 12) e.className = "c"; bar.appendChild(e); }
+  const leds = bar.children;
+  for (const e of leds) e.classList.remove("on", "warn", "bad");
+  const x = p.lateral_m;
+  if (x === null || x === undefined) { $("xte-text").textContent = "no row"; return; }
+  // AgOpenGPS-style: LEDs light towards where to steer; 2 cm per LED
+  const n = Math.max(-12, Math.min(12, Math.round(-x / 0.02)));
+  const cls = Math.abs(x) > 0.1 ? "bad" : Math.abs(x) > 0.04 ? "warn" : "";
+  const lo = Math.min(12, 12 + n), hi = Math.max(12, 12 + n);
+  for (let i = lo; i <= hi; i++) { leds[i].classList.add("on"); if (cls) leds[i].classList.add(cls); }
+  $("xte-text").textContent = `${x >= 0 ? "◀" : "▶"} ${fmt(Math.abs(100 * x), 1)} cm`;
+}
+
+function drawPlots() {
+  const c = $("plots"), g = c.getContext("2d"), W = c.width, H = c.height;
+  g.clearRect(0, 0, W, H);
+  const lanes = [["Δθ (°)", 1, 10, "#d55e00"], ["ΔL (px)", 2, 60, "#0072b2"], ["ω (rad/s)", 3, 0.8, "#009e73"]];
+  const pts = state.plots; const lh = H / lanes.length;
+  const t1 = pts.length ? pts[pts.length - 1][0] : 0, t0 = t1 - 30;
+  lanes.forEach(([name, idx, range, col], k) => {
+    const y0 = k * lh + lh / 2;
+    g.strokeStyle = "#ddd"; g.beginPath(); g.moveTo(0, y0); g.lineTo(W, y0); g.stroke();
+    g.fillStyle = "#555"; g.font = "11px system-ui"; g.fillText(`${name} ±${range}`, 4, k * lh + 12);
+    g.strokeStyle = col; g.lineWidth = 1.5; g.beginPath();
+    let started = false;
+    for (const p of pts) {
+      const v = p[idx];
+      if (v === null || v === undefined) { started = false; continue; }
+      const x = (p[0] - t0) / 30 * W, y = y0 - Math.max(-1, Math.min(1, v / range)) * (lh / 2 - 4);
+      if (!started) { g.moveTo(x, y); started = true; } else g.lineTo(x, y);
+    }
+    g.stroke();
+  });
+}
+
+function drawTimeline() {
+  const c = $("timeline"), g = c.getContext("2d"), W = c.width, H = c.height;
+  g.clearRect(0, 0, W, H);
+  const tl = state.timeline; if (!tl.length || !state.last) return;
+  const t1 = state.last.t, t0 = t1 - 120;
+  for (let i = 0; i < tl.length; i++) {
+    const a = Math.max(t0, tl[i][0]), b = i + 1 < tl.length ? tl[i + 1][0] : t1;
+    if (b < t0) continue;
+    const x0 = (a - t0) / 120 * W, x1 = (b - t0) / 120 * W;
+    g.fillStyle = STATE_COLOURS[tl[i][1]] || "#999"; g.fillRect(x0, 8, Math.max(1, x1 - x0), H - 20);
+    if (x1 - x0 > 22) { g.fillStyle = "#000"; g.font = "11px system-ui"; g.fillText(tl[i][1], x0 + 3, H - 16); }
+  }
+  g.fillStyle = "#555"; g.font = "10px system-ui"; g.fillText("state, last 2 min", 4, H - 2);
+}
+
+function drawMap() {
+  const c = $("map"), g = c.getContext("2d"), W = c.width, H = c.height;
+  g.clearRect(0, 0, W, H);
+  const f = state.field; if (!f) return;
+  const xs = [-f.headland, f.row_length + f.headland];
+  const ys = f.rows.flat().map((p) => p[1]);
+  const y0 = Math.min(...ys) - f.verge - f.row_spacing, y1 = Math.max(...ys) + f.verge + f.row_spacing;
+  const sc = Math.min((W - 20) / (xs[1] - xs[0]), (H - 20) / (y1 - y0));
+  const X = (x) => 10 + (x - xs[0]) * sc, Y = (y) => H - 10 - (y - y0) * sc;
+  g.fillStyle = "#efe9dc"; g.fillRect(X(xs[0]), Y(y1), (xs[1] - xs[0]) * sc, (y1 - y0) * sc);
+  g.strokeStyle = "#c8b48c"; g.setLineDash([4, 4]);
+  for (const x of [0, f.row_length]) { g.beginPath(); g.moveTo(X(x), Y(y0)); g.lineTo(X(x), Y(y1)); g.stroke(); }
+  g.setLineDash([]);
+  const done = rowsDone(f);
+  f.rows.forEach((r, i) => {
+    g.strokeStyle = done[i] ? "#2e8b57" : "#a9c9a9"; g.lineWidth = done[i] ? 3 : 1.5;
+    g.beginPath(); g.moveTo(X(r[0][0]), Y(r[0][1])); g.lineTo(X(r[1][0]), Y(r[1][1])); g.stroke();
+  });
+  g.strokeStyle = "#d62728"; g.lineWidth = 1.5; g.beginPath();
+  state.track.forEach((p, i) => (i ? g.lineTo(X(p[0]), Y(p[1])) : g.moveTo(X(p[0]), Y(p[1]))));
+  g.stroke();
+  const s = state.last; if (!s) return;
+  const pt = s.pose_true || s.pose;
+  const path = plannedPath(f, s);
+  if (path) { g.strokeStyle = "#2d6cdf"; g.setLineDash([6, 4]); g.lineWidth = 2; g.beginPath(); path.forEach((p, i) => (i ? g.lineTo(X(p[0]), Y(p[1])) : g.moveTo(X(p[0]), Y(p[1])))); g.stroke(); g.setLineDash([]); }
+  g.save(); g.translate(X(pt.x), Y(pt.y)); g.rotate(-pt.yaw);
+  g.fillStyle = "#e67e22"; g.fillRect(-0.263 * sc, -0.254 * sc, 0.526 * sc, 0.507 * sc);
+  g.fillStyle = "#222"; g.beginPath(); g.moveTo(0.35 * sc, 0); g.lineTo(0.15 * sc, -0.12 * sc); g.lineTo(0.15 * sc, 0.12 * sc); g.fill();
+  g.restore();
+  g.fillStyle = "#555"; g.font = "11px system-ui";
+  g.fillText(`${done.filter(Boolean).length}/${f.rows.length} rows done · ${f.name}`, 12, 16);
+}
+
+function rowsDone(f) {
+  // a row is done when the driven track covered 90 % of its length within a third of the row spacing
+  return f.rows.map((r) => {
+    const a = Math.min(r[0][0], r[1][0]), b = Math.max(r[0][0], r[1][0]);
+    const bins = new Uint8Array(Math.max(1, Math.ceil((b - a) / 0.1)));
+    for (const p of state.track) {
+      if (p[0] < a || p[0] > b) continue;
+      const yr = r[0][1] + (r[1][1] - r[0][1]) * (p[0] - r[0][0]) / ((r[1][0] - r[0][0]) || 1);
+      if (Math.abs(p[1] - yr) < f.row_spacing / 3) bins[Math.min(bins.length - 1, Math.floor((p[0] - a) / 0.1))] = 1;
+    }
+    return bins.reduce((s, v) => s + v, 0) >= 0.9 * bins.length;
+  });
+}
+
+function plannedPath(f, s) {
+  if (!s.pose_true || !s.direction) return null;
+  if (s.behaviour !== "row_switching" && !(s.perception && s.perception.eor_distance_m)) return null;
+  const p = s.pose_true, fwd = Math.cos(p.yaw) >= 0;
+  let i = 0, best = Infinity;
+  f.rows.forEach((r, k) => { const d = Math.abs(r[0][1] - p.y); if (d < best) { best = d; i = k; } });
+  const j = i + ((s.direction === "left") === fwd ? 1 : -1);
+  if (j < 0 || j >= f.rows.length) return null;
+  const end = fwd ? Math.max(f.rows[i][0][0], f.rows[i][1][0]) : Math.min(f.rows[i][0][0], f.rows[i][1][0]);
+  const sgn = fwd ? 1 : -1, xc = end + sgn * 1.29;
+  const yi = f.rows[i][0][1], yj = f.rows[j][0][1];
+  let pts = [[p.x, p.y], [xc, yi], [xc, yj], [end - sgn * 1.0, yj]];
+  if (["D", "E", "F"].includes(s.fsm_state)) pts = [[p.x, p.y], [xc, yj], [end - sgn * 1.0, yj]];
+  if (s.fsm_state === "G") pts = [[p.x, p.y], [end - sgn * 1.0, yj]];
+  return pts;
+}
+
+function figures(run) {
+  const rows = [["outcome", run.outcome + (run.cause ? ` (${run.cause})` : "")], ["coverage", run.coverage_pct != null ? `${run.coverage_pct} %` : "–"],
+    ["rows", run.rows_traversed != null ? `${run.rows_traversed}/${run.rows_total}` : "–"], ["switches", run.switches ?? "–"],
+    ["cross-track", run.xte_median_cm != null ? `${run.xte_median_cm} cm` : "–"], ["heading", run.heading_median_deg != null ? `${run.heading_median_deg}°` : "–"],
+    ["duration", `${Math.round(run.duration_s)} s`]];
+  $("figures").innerHTML = `<h3>Last run</h3><dl>${rows.map(([k, v]) => `<dt>${k}</dt><dd>${v}</dd>`).join("")}</dl>`;
+}
+
+async function recordings() {
+  try {
+    const list = await (await fetch("/api/recordings")).json();
+    const tb = $("recordings").querySelector("tbody");
+    tb.innerHTML = "";
+    for (const r of list.slice(0, 30)) {
+      const tr = document.createElement("tr");
+      const size = r.rrd_bytes ? `${(r.rrd_bytes / 1e6).toFixed(1)} MB` : "–";
+      const cells = [r.id, r.field, (r.duration_s / 60).toFixed(1), r.outcome, r.coverage_pct != null ? `${r.coverage_pct} %` : "–"];
+      for (const v of cells) { const td = document.createElement("td"); td.textContent = v ?? "–"; tr.appendChild(td); }
+      const td = document.createElement("td");
+      if (r.rrd_bytes) { const a = document.createElement("a"); a.href = `/api/recordings/${encodeURIComponent(r.id)}`; a.textContent = size; td.appendChild(a); } else td.textContent = "–";
+      tr.appendChild(td); tb.appendChild(tr);
+    }
+  } catch (err) { /* the list is refreshed again later */ }
+}
+
+async function boot() {
+  showTokenState();
+  try { state.config = await (await fetch("/api/config")).json(); } catch (e) { state.config = null; }
+  if (state.config && state.config.viser_url) { $("viser-link").href = state.config.viser_url; $("viser-link").hidden = false; }
+  if (state.config && state.config.rerun_url) { $("rerun-link").href = state.config.rerun_url; $("rerun-link").hidden = false; }
+  for (let i = 0; i < 60 && !state.field; i++) {
+    const r = await fetch("/api/field");
+    if (r.ok) state.field = await r.json(); else await new Promise((res) => setTimeout(res, 500));
+  }
+  try { state.track = (await (await fetch("/api/track")).json()).points; } catch (e) { state.track = []; }
+  recordings();
+  setInterval(recordings, 10000);
+  connect();
+}
+boot();
