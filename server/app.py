@@ -136,6 +136,7 @@ def create_app(settings: ServeSettings, supervisor: Supervisor | None = None, sc
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
+        store.mark_interrupted()
         await sup.start()
         if settings.viser_port is not None:
             extras["scene_task"] = asyncio.create_task(_start_scene())

@@ -49,6 +49,20 @@ class RunStore:
         p = folder / "run.rrd"
         return p if p.is_file() else None
 
+    def mark_interrupted(self) -> int:
+        """Runs left "running" by a supervisor that stopped without finishing them."""
+        n = 0
+        for meta in self.root.glob("*/run.json"):
+            try:
+                m = json.loads(meta.read_text())
+            except (OSError, json.JSONDecodeError):
+                continue
+            if m.get("outcome") == "running":
+                m["outcome"], m["cause"] = "interrupted", "the supervisor stopped during the run"
+                self.write_meta(meta.parent.name, m)
+                n += 1
+        return n
+
     def list(self) -> list[dict]:
         out = []
         for meta in sorted(self.root.glob("*/run.json"), reverse=True):

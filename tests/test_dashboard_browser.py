@@ -24,7 +24,7 @@ playwright_api = pytest.importorskip("playwright.sync_api")
 
 @pytest.fixture(scope="module")
 def srv(tmp_path_factory):
-    s = Server(tmp_path_factory.mktemp("browser") / "runs", token="browser-token", viser=True)
+    s = Server(tmp_path_factory.mktemp("browser") / "runs", token="browser-token", viser=True, rerun=True)
     yield s
     s.close()
 
@@ -53,6 +53,22 @@ def test_page_loads_with_camera_and_map(page, srv):
     # the field map drew the rows
     page.wait_for_function("document.getElementById('map').getContext('2d').getImageData(0,0,560,360).data.some(v => v > 0)")
     assert srv.token not in page.content()
+
+
+def test_viser_and_rerun_views_are_linked_and_served(page, srv):
+    import socket
+    from urllib.parse import urlparse
+
+    import httpx
+
+    cfg = srv.client.get("/api/config").json()
+    assert httpx.get(cfg["viser_url"]).status_code == 200
+    assert httpx.get(cfg["rerun_url"].split("?")[0]).status_code == 200  # rerun's web viewer, from the rerun-sdk package
+    grpc = urlparse(cfg["rerun_url"].split("url=")[1].replace("rerun+http", "http"))
+    with socket.create_connection((grpc.hostname, grpc.port), timeout=2):
+        pass  # the live rerun stream of the navigator process accepts viewers
+    assert page.get_attribute("#viser-link", "href") == cfg["viser_url"]
+    assert page.get_attribute("#rerun-link", "href") == cfg["rerun_url"]
 
 
 def test_start_moves_the_robot_and_the_fsm_badge_changes(page, srv):

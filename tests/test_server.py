@@ -212,6 +212,18 @@ def test_a_navigator_that_crashes_at_start_is_reported(tmp_path):
     assert "exit code 3" in asyncio.run(scenario())
 
 
+def test_runs_left_running_are_marked_interrupted(tmp_path):
+    from server.runs import RunStore
+
+    store = RunStore(tmp_path)
+    store.write_meta("r1", {"outcome": "running", "field": "tiny"})
+    store.write_meta("r2", {"outcome": "done", "field": "tiny"})
+    assert store.mark_interrupted() == 1
+    out = {r["id"]: r["outcome"] for r in store.list()}
+    assert out == {"r1": "interrupted", "r2": "done"}
+    assert store.folder("../r1") is None and store.recording("r1") is None
+
+
 def test_serve_rejects_bad_arguments(tmp_path, capsys):
     from navigator.cli import main
 

@@ -361,6 +361,7 @@ class FieldNavigator:
         if view is None:
             view = self._row_view(det)
         st.view = view
+        st.lateral_m = st.heading_error_deg = st.eor_distance = None
         row_found = view is not None
         steer = None
         if sw.state in (RowSwitchState.A_EOR_DETECTED, RowSwitchState.B_EXIT_ROW, RowSwitchState.G_REENTER) and det is not None:
@@ -374,6 +375,7 @@ class FieldNavigator:
             st.similarity = sim
         if sw.state in (RowSwitchState.A_EOR_DETECTED, RowSwitchState.B_EXIT_ROW) and view is not None:
             d = self._eor_distance(view)
+            st.eor_distance = d
             if d is not None and self.row_start is not None:
                 self._switch_eor.append(self._along(pose, sw.plan.row_heading) + d)
                 if len(self._switch_eor) >= 3:

@@ -1,0 +1,51 @@
+#!/usr/bin/env python
+"""A screenshot of the dashboard during a run, for the README (headless Chromium).
+
+    python scripts/screenshot_dashboard.py [--after 26] [--out docs/img/dashboard.png]
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from tests.serverutil import Server  # noqa: E402
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--after", type=float, default=26.0, help="seconds into the run")
+    ap.add_argument("--field", default="paper-sugar-beet")
+    ap.add_argument("--out", default="docs/img/dashboard.png")
+    args = ap.parse_args()
+    from playwright.sync_api import sync_playwright
+
+    with tempfile.TemporaryDirectory() as tmp:
+        srv = Server(Path(tmp) / "runs", field=args.field, viser=True)
+        try:
+            with sync_playwright() as p:
+                b = p.chromium.launch(executable_path=shutil.which("chromium"), args=["--no-sandbox", "--disable-gpu"])
+                page = b.new_page(viewport={"width": 1380, "height": 980})
+                page.goto(srv.url + "/")
+                page.fill("#token-input", srv.token)
+                page.click("#token-save")
+                page.wait_for_function("document.getElementById('camera').naturalWidth > 0")
+                page.click("#btn-start")
+                time.sleep(args.after)
+                Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+                page.screenshot(path=args.out, full_page=True)
+                b.close()
+        finally:
+            srv.close()
+    print(args.out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
