@@ -24,6 +24,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
             raise UsageError("no training data: pass --data DIR (CRDLD layout) or put the dataset at ../shared/data/crdld-rgbd")
         data = [root / "train"]
         val = val or root / "test"
+    _check_threads(args.threads)
     if args.input_size < 64 or args.input_size % 32:  # the stem and four poolings halve it five times
         raise UsageError("--input-size must be a multiple of 32, at least 64")
     for d in data + ([val] if val else []):
@@ -49,23 +50,34 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 
 def _cmd_detect(args: argparse.Namespace) -> int:
-    from navigator.detect_cli import run_batch
+    from navigator.detect_cli import OutputPathError, check_outputs, run_batch
     from navigator.perception.pipeline import Detector
     from navigator.perception.segment import ModelError
 
-    try:
-        detector = Detector(weights=args.weights, threads=args.threads)
-    except ModelError as exc:
-        raise UsageError(str(exc)) from exc
+    _check_threads(args.threads)
     overlays = Path(args.overlays) if args.overlays else None
+    try:
+        check_outputs(Path(args.out), overlays)
+        detector = Detector(weights=args.weights, threads=args.threads)
+    except (ModelError, OutputPathError) as exc:
+        raise UsageError(str(exc)) from exc
     return run_batch([Path(p) for p in args.paths], Path(args.out), grey=False, process=detector, overlays=overlays)
 
 
+def _check_threads(n: int | None) -> None:
+    if n is not None and n < 1:
+        raise UsageError("--threads must be at least 1")
+
+
 def _cmd_tsm(args: argparse.Namespace) -> int:
-    from navigator.detect_cli import run_batch
+    from navigator.detect_cli import OutputPathError, check_outputs, run_batch
     from navigator.perception.pipeline import analyse_mask
 
     overlays = Path(args.overlays) if args.overlays else None
+    try:
+        check_outputs(Path(args.out), overlays)
+    except OutputPathError as exc:
+        raise UsageError(str(exc)) from exc
     return run_batch([Path(p) for p in args.paths], Path(args.out), grey=True, process=analyse_mask, overlays=overlays)
 
 
@@ -77,6 +89,8 @@ def _cmd_sim_render(args: argparse.Namespace) -> int:
         raise UsageError("--frames must be at least 1")
     if args.fps <= 0:
         raise UsageError("--fps must be positive")
+    if not 0 < args.speed <= 1.0:
+        raise UsageError("--speed must be in (0, 1] m/s (the robot's top speed is 1 m/s)")
     try:
         return render_run(args.field, args.seed, args.frames, Path(args.out), fps=args.fps, speed=args.speed)
     except FieldConfigError as exc:
@@ -190,43 +204,71 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="rownav", description="Vision-based navigation for arable fields")
-    sub = p.add_subparsers(dest="command", required=True)
+class _Help(argparse.HelpFormatter):
+    """Shows each option's default, unless its help already says it or there is none."""
 
-    d = sub.add_parser("detect", help="central crop row, EOR and turning direction of RGB images -> CSV")
+    def _get_help_string(self, action: argparse.Action) -> str:
+        h = action.help or ""
+        d = action.default
+        if "default" in h or d is None or d is False or d is argparse.SUPPRESS or not action.option_strings:
+            return h
+        return f"{h} (default: %(default)s)"
+
+
+class _Parser(argparse.ArgumentParser):
+    pass
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("rownav")
+    except Exception:  # noqa: BLE001 - not installed: running from the source tree
+        return "0.1.0"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="rownav", description="Vision-based navigation for arable fields", formatter_class=_Help)
+    p.add_argument("--version", action="version", version=f"rownav {_version()}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    d = sub.add_parser(formatter_class=_Help, name="detect", help="central crop row, EOR and turning direction of RGB images -> CSV")
     d.add_argument("paths", nargs="+", metavar="PATH", help="image files or folders of images")
-    d.add_argument("--out", required=True, metavar="FILE.csv")
-    d.add_argument("--weights", default=None, help="ONNX weights (default: the committed model)")
-    d.add_argument("--threads", type=int, default=None)
+    d.add_argument("--out", required=True, metavar="FILE.csv", help="the CSV to write (one row per image)")
+    d.add_argument("--weights", default=None, help="ONNX weights (default: the committed model, or $ROWNAV_WEIGHTS)")
+    d.add_argument("--threads", type=int, default=None, help="CPU threads for the network (default: up to 2)")
     d.add_argument("--overlays", metavar="DIR", help="also write a picture of each result (mask, row line, EOR) there")
     d.set_defaults(func=_cmd_detect)
 
-    m = sub.add_parser("tsm", help="the same CSV from given skeleton masks (white rows on black), no network")
+    m = sub.add_parser(formatter_class=_Help, name="tsm", help="the same CSV from given skeleton masks (white rows on black), no network")
     m.add_argument("paths", nargs="+", metavar="PATH", help="mask files or folders of masks")
-    m.add_argument("--out", required=True, metavar="FILE.csv")
+    m.add_argument("--out", required=True, metavar="FILE.csv", help="the CSV to write (one row per mask)")
     m.add_argument("--overlays", metavar="DIR", help="also write a picture of each result there")
     m.set_defaults(func=_cmd_tsm)
 
-    sim = sub.add_parser("sim", help="the simulated field and robot")
-    simsub = sim.add_subparsers(dest="sim_command", required=True)
-    r = simsub.add_parser("render", help="drive along the first row and write RGB, depth, masks and ground truth")
+    sim = sub.add_parser(formatter_class=_Help, name="sim", help="the simulated field and robot")
+    simsub = sim.add_subparsers(dest="sim_command", metavar="render|dataset", parser_class=_Parser)
+    r = simsub.add_parser(
+        formatter_class=_Help, name="render", help="drive along the first row and write RGB, depth, masks and ground truth"
+    )
     r.add_argument("--field", default="paper-sugar-beet", help="preset name or TOML file")
-    r.add_argument("--seed", type=int, default=0)
-    r.add_argument("--frames", type=int, default=30)
-    r.add_argument("--out", required=True, metavar="DIR")
+    r.add_argument("--seed", type=int, default=0, help="field seed")
+    r.add_argument("--frames", type=int, default=30, help="frames to write")
+    r.add_argument("--out", required=True, metavar="DIR", help="folder for rgb_i.png, depth_i.npy, mask_i.png and gt.csv")
     r.add_argument("--fps", type=float, default=30.0, help="camera frame rate (default 30)")
     r.add_argument("--speed", type=float, default=0.3, help="forward speed, m/s (default 0.3)")
     r.set_defaults(func=_cmd_sim_render)
-    ds = simsub.add_parser("dataset", help="a randomised training set in the CRDLD layout")
-    ds.add_argument("--n", type=int, required=True)
-    ds.add_argument("--out", required=True, metavar="DIR")
-    ds.add_argument("--seed", type=int, default=0)
-    ds.add_argument("--size", type=int, default=512)
+    ds = simsub.add_parser(formatter_class=_Help, name="dataset", help="a randomised training set in the CRDLD layout")
+    ds.add_argument("--n", type=int, required=True, help="number of frames")
+    ds.add_argument("--out", required=True, metavar="DIR", help="folder for image/, depth/ and label/")
+    ds.add_argument("--seed", type=int, default=0, help="seed of the random fields and poses")
+    ds.add_argument("--size", type=int, default=512, help="image size in pixels a side")
     ds.set_defaults(func=_cmd_sim_dataset)
 
     tr = sub.add_parser(
-        "trial",
+        formatter_class=_Help,
+        name="trial",
         help="the paper's field experiment in the simulator: cover the field from each corner",
         description="Run the field-scale navigation from corners S1-S4 of a simulated field and report coverage, "
         "overlap, switching success and in-row accuracy beside the paper's figures.",
@@ -245,7 +287,8 @@ def build_parser() -> argparse.ArgumentParser:
     tr.set_defaults(func=_cmd_trial)
 
     sv = sub.add_parser(
-        "serve",
+        formatter_class=_Help,
+        name="serve",
         help="the supervisor and operator dashboard with the simulated robot",
         description="Start the navigator process with the simulated robot, the FastAPI supervisor with the dashboard, "
         "and the viser and rerun views.",
@@ -264,16 +307,16 @@ def build_parser() -> argparse.ArgumentParser:
     sv.add_argument("--no-rerun", action="store_true", help="no live rerun viewer (recordings are still written)")
     sv.set_defaults(func=_cmd_serve)
 
-    t = sub.add_parser("train", help="train the crop-row skeleton U-Net")
+    t = sub.add_parser(formatter_class=_Help, name="train", help="train the crop-row skeleton U-Net")
     t.add_argument("--data", action="append", help="training folder(s) in CRDLD layout (default: shared train split)")
     t.add_argument("--weight", action="append", type=float, help="sampling weight of each --data folder")
     t.add_argument("--val", help="validation folder (default: shared test split)")
     t.add_argument("--out", default="navigator/perception/weights", help="output folder for rownet.pt/.onnx")
-    t.add_argument("--epochs", type=int, default=40)
-    t.add_argument("--batch-size", type=int, default=16)
-    t.add_argument("--lr", type=float, default=3e-3)
-    t.add_argument("--seed", type=int, default=0)
-    t.add_argument("--threads", type=int, default=2)
+    t.add_argument("--epochs", type=int, default=40, help="training epochs")
+    t.add_argument("--batch-size", type=int, default=16, help="frames per batch")
+    t.add_argument("--lr", type=float, default=3e-3, help="learning rate")
+    t.add_argument("--seed", type=int, default=0, help="seed of the initialisation and the data order")
+    t.add_argument("--threads", type=int, default=2, help="CPU threads")
     t.add_argument("--half-res-head", action="store_true", help="predict at half the input resolution (faster, coarser)")
     t.add_argument("--input-size", type=int, default=256, help="network input in pixels a side (default 256)")
     t.add_argument("--limit", type=int, default=None, help="use only the first N frames of each folder (smoke runs)")
@@ -284,6 +327,13 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help(sys.stderr)
+        return 2
+    if args.command == "sim" and args.sim_command is None:
+        print("rownav sim: choose what to simulate: `rownav sim render ...` (drive along a row, write frames and ground truth)"
+              " or `rownav sim dataset ...` (a randomised training set); see `rownav sim --help`", file=sys.stderr)  # fmt: skip
+        return 2
     try:
         return int(args.func(args) or 0)
     except UsageError as exc:

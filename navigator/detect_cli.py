@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -13,12 +14,59 @@ from navigator.perception.imageio import ImageReadError, expand_paths, read_imag
 from navigator.perception.pipeline import CSV_COLUMNS, Detection
 
 
+class OutputPathError(ValueError):
+    """--out or --overlays names something that cannot be written to."""
+
+
+def check_outputs(out: Path, overlays: Path | None) -> None:
+    if out.is_dir():
+        raise OutputPathError(f"--out {out} is a folder: give the CSV file to write, e.g. {out / 'results.csv'}")
+    if out.parent.exists() and not out.parent.is_dir():
+        raise OutputPathError(f"--out {out}: {out.parent} is not a folder")
+    if overlays is not None and overlays.exists() and not overlays.is_dir():
+        raise OutputPathError(f"--overlays {overlays} is a file: give a folder for the pictures")
+
+
+def image_names(files: list[Path]) -> list[str]:
+    """The ``image`` column: the file name when names are unique, otherwise each file's path
+    relative to the files' common parent folder (so two 1.jpg in different folders differ)."""
+    names = [f.name for f in files]
+    if len(set(names)) == len(names):
+        return names
+    resolved = [f.resolve() for f in files]
+    common = Path(os.path.commonpath([str(r.parent) for r in resolved]))
+    return [r.relative_to(common).as_posix() for r in resolved]
+
+
+def overlay_name(name: str) -> str:
+    """Overlay file name for an ``image`` value: folders joined with '__', PNG."""
+    stem = name.rsplit(".", 1)[0] if "." in Path(name).name else name
+    return stem.replace("/", "__") + ".png"
+
+
+class NotAMaskError(ValueError):
+    """``rownav tsm`` was given a photo, not a skeleton mask."""
+
+
+def check_mask(img: np.ndarray, path: Path, max_mid: float = 0.35) -> None:
+    """A skeleton mask is nearly two-valued (white rows on black); a photo is mostly grey
+    levels in between. Masks here have under 4 % of their pixels between 48 and 207, photos
+    over 65 %."""
+    mid = float(((img > 48) & (img < 207)).mean())
+    if mid > max_mid:
+        raise NotAMaskError(
+            f"{path}: not a skeleton mask ({100 * mid:.0f} % grey levels; masks are white rows on black): use `rownav detect` for photos"
+        )
+
+
 def run_batch(paths: list[Path], out: Path, grey: bool, process: Callable[[np.ndarray], Detection], overlays: Path | None = None) -> int:
     """Process every image, write the CSV (also when some fail); exit code 1 if any failed.
-    With ``overlays``, also a picture of each result there (same file name, PNG)."""
+    With ``overlays``, also a picture of each result there (named after the ``image`` column, PNG)."""
     from tqdm import tqdm
 
+    check_outputs(out, overlays)
     files, errors = expand_paths(paths)
+    names = dict(zip(files, image_names(files)))
     for e in errors:
         print(f"rownav: error: {e}", file=sys.stderr)
     failed = len(errors)
@@ -30,8 +78,10 @@ def run_batch(paths: list[Path], out: Path, grey: bool, process: Callable[[np.nd
         for path in tqdm(files, desc="images", unit="img", file=sys.stderr, disable=not show_bar):
             try:
                 img = read_image(path, grey=grey)
+                if grey:
+                    check_mask(img, path)
                 det = process(img)
-            except ImageReadError as exc:
+            except (ImageReadError, NotAMaskError) as exc:
                 tqdm.write(f"rownav: error: {exc}", file=sys.stderr)
                 failed += 1
                 continue
@@ -39,7 +89,7 @@ def run_batch(paths: list[Path], out: Path, grey: bool, process: Callable[[np.nd
                 tqdm.write(f"rownav: error: {path}: {type(exc).__name__}: {exc}", file=sys.stderr)
                 failed += 1
                 continue
-            writer.writerow(det.csv_row(path.name))
+            writer.writerow(det.csv_row(names[path]))
             fh.flush()
             if overlays is not None:
                 import cv2
@@ -48,7 +98,7 @@ def run_batch(paths: list[Path], out: Path, grey: bool, process: Callable[[np.nd
 
                 overlays.mkdir(parents=True, exist_ok=True)
                 pic = draw_detection(img, det)
-                cv2.imwrite(str(overlays / (path.stem + ".png")), cv2.cvtColor(pic, cv2.COLOR_RGB2BGR))
+                cv2.imwrite(str(overlays / overlay_name(names[path])), cv2.cvtColor(pic, cv2.COLOR_RGB2BGR))
     if not files and not errors:
         print("rownav: error: no images found", file=sys.stderr)
         return 1

@@ -54,3 +54,24 @@ class NoSimilarity:
             score = 1.0
 
         return S()
+
+
+def line_for_row(lateral: float, k: CameraIntrinsics = K, mount: CameraMount = MOUNT) -> tuple[float, float]:
+    """(top_x, bottom_x) of the image line of a straight row parallel to the robot, ``lateral``
+    metres to its left (negative: right), by inverting the ground projection at two image rows."""
+
+    def u_for(v: float) -> float:
+        lo, hi = -4.0 * k.width, 5.0 * k.width
+        for _ in range(80):
+            mid = (lo + hi) / 2
+            g = mount.ground_point(k, mid, v)
+            if g[1] > lateral:  # further left than wanted: move right in the image
+                lo = mid
+            else:
+                hi = mid
+        return (lo + hi) / 2
+
+    v1, v2 = 0.5 * (k.height - 1), float(k.height - 1)
+    u1, u2 = u_for(v1), u_for(v2)
+    slope = (u2 - u1) / (v2 - v1)
+    return u1 - slope * v1, u2

@@ -121,3 +121,68 @@ def test_entry_point_is_installed():
     assert res.returncode == 0
     for sub in ("detect", "tsm", "train", "sim"):
         assert sub in res.stdout
+
+
+def test_out_pointing_at_a_folder_and_overlays_at_a_file_are_clear_errors(masks, tmp_path, capsys):
+    assert main(["tsm", str(masks), "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "is a folder" in err and "Traceback" not in err
+    f = tmp_path / "file.png"
+    f.write_bytes(b"x")
+    assert main(["tsm", str(masks), "--out", str(tmp_path / "o.csv"), "--overlays", str(f)]) == 2
+    assert "is a file" in capsys.readouterr().err
+
+
+def test_same_file_names_in_two_folders_stay_apart(tmp_path):
+    for sub in ("a", "b"):
+        (tmp_path / sub).mkdir()
+        cv2.imwrite(str(tmp_path / sub / "1.png"), perspective_rows(vp=(256.0, 20.0)))
+    out, ov = tmp_path / "o.csv", tmp_path / "ov"
+    assert main(["tsm", str(tmp_path / "a"), str(tmp_path / "b"), "--out", str(out), "--overlays", str(ov)]) == 0
+    assert [r["image"] for r in _rows(out)] == ["a/1.png", "b/1.png"]
+    assert sorted(p.name for p in ov.iterdir()) == ["a__1.png", "b__1.png"]
+
+
+def test_tsm_refuses_a_photo(tmp_path, capsys):
+    rng = np.random.default_rng(0)
+    photo = cv2.GaussianBlur(rng.integers(0, 255, (240, 320, 3), dtype=np.uint8), (0, 0), 3)
+    cv2.imwrite(str(tmp_path / "photo.jpg"), photo)
+    assert main(["tsm", str(tmp_path / "photo.jpg"), "--out", str(tmp_path / "o.csv")]) == 1
+    assert "not a skeleton mask" in capsys.readouterr().err
+    assert _rows(tmp_path / "o.csv") == []
+
+
+@pytest.mark.parametrize(
+    "argv,msg",
+    [
+        (["detect", "x.jpg", "--out", "o.csv", "--threads", "0"], "--threads"),
+        (["detect", "x.jpg", "--out", "o.csv", "--threads", "-2"], "--threads"),
+        (["sim", "render", "--out", "d", "--speed", "-1"], "--speed"),
+        (["train", "--threads", "0"], "--threads"),
+    ],
+)
+def test_bad_numbers_are_refused(argv, msg, capsys):
+    assert main(argv) == 2
+    assert msg in capsys.readouterr().err
+
+
+def test_version_help_and_bare_subcommands(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["--version"])
+    assert e.value.code == 0 and capsys.readouterr().out.startswith("rownav ")
+    assert main(["sim"]) == 2
+    err = capsys.readouterr().err
+    assert "rownav sim render" in err and "sim_command" not in err
+    with pytest.raises(SystemExit):
+        main(["sim", "render", "--help"])
+    out = capsys.readouterr().out
+    assert "(default: 0)" in out and "(default 0.3)" in out
+
+
+def test_overlay_caption_is_readable_text():
+    from navigator.perception.overlay import draw_caption
+
+    img = np.full((512, 512, 3), 200, np.uint8)
+    draw_caption(img, "angle +1.0 deg   offset +3 px   turn none")
+    box = img[6:40, 6:400]
+    assert box.min() < 100 and box.max() == 255  # dark box, white glyphs

@@ -9,7 +9,7 @@ import pytest
 
 from navigator.behaviour.field import FieldNavigationConfig, FieldNavigator
 from navigator.robot.protocols import Pose2D
-from tests.navsynth import MOUNT, K, NoSimilarity, detection, frame, v_for_distance
+from tests.navsynth import MOUNT, K, NoSimilarity, detection, frame, line_for_row, v_for_distance
 
 DT = 0.1
 
@@ -146,8 +146,35 @@ def test_a_middle_row_is_not_the_last():
 def test_row_lost_without_an_end_fails_safely():
     nav = make(initial_turn="left")
     drive(nav, 0.0, lambda x: detection(), 5)
-    _, out = drive(nav, 0.5, lambda x: detection(found=False), 100)
+    events: list[str] = []
+    x, out = drive(nav, 0.5, lambda x: detection(found=False), 600, events)
     assert out.cmd.linear == 0 and out.outcome is not None and "row lost" in out.outcome
+    assert any("a gap?" in e for e in events)
+    assert x - 0.5 == pytest.approx(nav.config.gap_travel, abs=0.4)  # drove on along the row first, then stopped
+
+
+def test_a_gap_is_bridged_along_the_row_line_and_a_neighbour_is_not_picked_up():
+    nav = make(initial_turn="left")
+    events: list[str] = []
+    neighbour = line_for_row(0.6)  # the next row, 60 cm to the left
+
+    def det(x):
+        if 1.0 <= x < 2.8:  # a 1.8 m gap in the row; only the neighbouring row is in view
+            return detection(top_x=neighbour[0], bottom_x=neighbour[1])
+        return detection()
+
+    x, out = drive(nav, 0.0, det, 400, events)
+    assert out.outcome is None and nav.status.behaviour == "row_following"
+    assert any("a gap?" in e for e in events) and any("row found again" in e for e in events)
+    assert x > 3.0
+
+
+def test_line_for_row_matches_the_ground_projection():
+    from navigator.geometry import row_pose_from_image_line
+
+    top, bottom = line_for_row(-0.1)
+    rp = row_pose_from_image_line(K, MOUNT, top, bottom)
+    assert rp.lateral_offset == pytest.approx(0.1, abs=0.005) and abs(rp.heading_error) < 1e-3
 
 
 def test_switch_plan_uses_the_row_frame():

@@ -214,7 +214,7 @@ def test_a_fault_stops_the_robot_and_a_new_start_begins_afresh():
 
     nav, bot = make_nav(detector=det)
     nav.submit(Start())
-    s = steps(nav, bot, 60)
+    s = steps(nav, bot, 400)
     assert s.mode is Mode.FAULT and "row lost" in s.cause and s.cmd.v == 0
     assert nav.submit(Start()).accepted and nav.mode is Mode.AUTO
 

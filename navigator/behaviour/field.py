@@ -23,7 +23,14 @@ from typing import Protocol
 
 import numpy as np
 
-from navigator.behaviour.row_switching import RowSwitchConfig, RowSwitcher, RowSwitchState, SwitchInput, SwitchPlan
+from navigator.behaviour.row_switching import (
+    RowSwitchConfig,
+    RowSwitcher,
+    RowSwitchState,
+    SwitchInput,
+    SwitchPlan,
+    hold_line_command,
+)
 from navigator.control.row_following import RowFollower, RowFollowingConfig
 from navigator.geometry import CameraIntrinsics, CameraMount, row_pose_from_image_line
 from navigator.perception.end_of_row import end_of_row
@@ -54,7 +61,12 @@ class FieldNavigationConfig:
     doubt_speed: float = 0.15
     doubt_travel: float = 1.0  # m a doubted EOR must hold over before it is believed
     vote_min_frames: int = 5
-    vote_share: float = 0.5  # share of the row's frames that must agree on a turn / the edge
+    vote_share: float = 0.25  # last row: share of its frames that must see the field edge on the turn side (middle rows: none do)
+    first_vote_share: float = 0.02  # first row: share of its frames that must name the turn (and the other side 4x fewer)
+    reentry_gate: float = 0.4  # G: a row further than this share of d_r from the next row's line is not the next row
+    gap_travel: float = 3.0  # m driven along the row line with no row in view (a gap) before the row counts as lost (first row)
+    row_gate: float = 0.2  # m: only a row this close to the row line being followed is that row (not a neighbour)
+    row_prior_frames: int = 10  # frames of a new row after which its own line replaces the one the switch aimed at
     row_estimate_frames: int = 30  # frames in the running estimate of the row's direction
 
 
@@ -145,6 +157,10 @@ class FieldNavigator:
         self._doubt_since: float | None = None
         self._turn_votes = {"left": 0, "right": 0, "none": 0}
         self._frames_with_row = 0
+        self._gap_since: float | None = None
+        self._gate_reported = False
+        self._row_prior: tuple[float, tuple[float, float]] | None = getattr(self, "_next_prior", None)
+        self._next_prior = None
         self.follower.reset()
 
     def on_resume(self) -> None:
@@ -153,6 +169,7 @@ class FieldNavigator:
         self.follower.reset()
         self._eor.clear()
         self._doubt_since = None
+        self._gap_since = None
 
     def side_for_row(self, row_index: int) -> str | None:
         if self.first_side is None:
@@ -161,7 +178,10 @@ class FieldNavigator:
 
     # -- geometry from the image ------------------------------------------------------------
     def _row_frame(self) -> tuple[float, tuple[float, float]] | None:
-        """(row heading, a point on the row line) from the recent row-pose samples."""
+        """(row heading, a point on the row line) from the recent row-pose samples; early in a
+        row, the line the switch aimed at (parallel to the last row, d_r across)."""
+        if len(self._row_samples) < self.config.row_prior_frames and self._row_prior is not None:
+            return self._row_prior
         if not self._row_samples:
             return None
         s = np.array(self._row_samples)
@@ -230,6 +250,15 @@ class FieldNavigator:
         if self.row_start is None:
             self.row_start = (pose.x, pose.y)
         view = self._row_view(det)
+        prior_frame = self._row_frame()
+        if view is not None and prior_frame is not None and (self._gap_since is not None or len(self._row_samples) < c.row_prior_frames):
+            off = self._offset_from_line(pose, view, prior_frame)
+            if off is not None and abs(off) > c.row_gate:
+                # entering a row or across a gap only the row on the line may be picked up, not a neighbour
+                if self._gap_since is None and not self._gate_reported:
+                    events.append(f"the row in view is {off:+.2f} m off the row line: not taken")
+                    self._gate_reported = True
+                view = None
         st.view = view
         st.lateral_m = st.heading_error_deg = None
         line = view.line if view is not None else None
@@ -271,15 +300,53 @@ class FieldNavigator:
         st.follow_status = out.status
         if confirmed_end is not None and confirmed_end - along <= c.eor_trigger:
             return self._start_switch(pose, frame, det, view, confirmed_end, heading, frame_row, events)
+        if out.status == "tracking":
+            if self._gap_since is not None:
+                events.append(f"row found again after {along - self._gap_since:.1f} m")
+            self._gap_since = None
+            return FieldOutput(out.cmd, True, events)
+        if prior_frame is not None and out.status in ("slowing", "lost"):
+            # no row in view: a gap, as far as we know; drive on along the row line, slowly, looking
+            if self._gap_since is None:
+                self._gap_since = along
+                events.append(f"no row in view {along:.1f} m into row {st.row_index + 1}: driving on along it (a gap?)")
+            reach = (
+                c.gap_travel if self.row_length is None else max(c.gap_travel, self.row_length + 1.0 - along + (along - self._gap_since))
+            )
+            if self.row_length is not None and along >= self.row_length - 0.5 * c.eor_trigger:
+                # the row should end about here and no end is in view: the end of the row by odometry
+                events.append(f"no row in view near the known row end ({self.row_length:.1f} m): end of row by odometry")
+                return self._start_switch(pose, frame, det, None, self.row_length, prior_frame[0], prior_frame, events)
+            if along - self._gap_since <= reach:
+                h, pt = prior_frame
+                lat = (pose.x - pt[0]) * -math.sin(h) + (pose.y - pt[1]) * math.cos(h)
+                cmd = hold_line_command(pose, h, lat, c.doubt_speed, c.switch.heading_gain, c.switch.lateral_gain)
+                return FieldOutput(cmd, True, events)
+            return self._fail(
+                f"row lost: no row in view for {along - self._gap_since:.1f} m, {along:.1f} m into row {st.row_index + 1}", events
+            )
         if out.status == "lost":
             return self._fail(f"row lost at {along:.1f} m into row {self.status.row_index + 1}", events)
         return FieldOutput(out.cmd, True, events)
 
+    def _offset_from_line(self, pose: Pose2D, view: RowView, frame_row) -> float | None:
+        """How far (m) the row in view lies from the row line being followed."""
+        rp = row_pose_from_image_line(self.k.scaled(view.width, view.height), self.mount, view.line.top_x, view.line.bottom_x)
+        if rp is None:
+            return None
+        h, pt = frame_row
+        lat = (pose.x - pt[0]) * -math.sin(h) + (pose.y - pt[1]) * math.cos(h)
+        return lat - rp.lateral_offset * math.cos(pose.yaw - h)
+
     def _decide_direction(self) -> str | None:
+        """The first row starts at a field edge (the paper's assumption): the side O_F names on
+        enough frames, with the other side named on at most a quarter as many, wins. Shadows and
+        weeds make O_F fall short of the threshold on many edge frames, so "none" frames do not
+        vote against it; in the middle of the field O_F names a side on almost no frame."""
         v, c = self._turn_votes, self.config
         n = max(1, self._frames_with_row)
         for side in ("left", "right"):
-            if v.get(side, 0) >= max(c.vote_min_frames, c.vote_share * n) and v.get(opposite(side), 0) <= v.get(side, 0) / 4:
+            if v.get(side, 0) >= max(c.vote_min_frames, c.first_vote_share * n) and v.get(opposite(side), 0) <= v.get(side, 0) / 4:
                 return side
         return None
 
@@ -332,6 +399,7 @@ class FieldNavigator:
         )
         self.switcher = RowSwitcher(plan, c.switch)
         self._switch_eor: list[float] = []
+        self._g_gate_reported = False
         dist = end_along - self._along(pose, heading)
         events.append(f"EOR at {dist:.1f} m: {'last row' if finish else 'switching ' + side}")
         if frame is not None and view is not None and view.eor_y is not None:
@@ -353,6 +421,14 @@ class FieldNavigator:
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
         return (pose.x + c * fx - s * fy, pose.y + s * fx + c * fy)
 
+    def _offset_from_target(self, pose: Pose2D, view: RowView, sw: RowSwitcher) -> float | None:
+        """How far (m, across the row frame) the row in view lies from the next row's line."""
+        rp = row_pose_from_image_line(self.k.scaled(view.width, view.height), self.mount, view.line.top_x, view.line.bottom_x)
+        if rp is None or sw.d_r is None:
+            return None
+        observed = sw.lateral(pose) - rp.lateral_offset * math.cos(pose.yaw - sw.plan.row_heading)
+        return observed - sw.sign * sw.d_r
+
     def _step_switching(self, dt, pose, frame, det, events: list[str] | None = None, view: RowView | None = None) -> FieldOutput:
         sw, st = self.switcher, self.status
         assert sw is not None
@@ -360,6 +436,14 @@ class FieldNavigator:
         st.behaviour = "row_switching"
         if view is None:
             view = self._row_view(det)
+        if view is not None and sw.state is RowSwitchState.G_REENTER and sw.d_r is not None:
+            # only the next row may pull the robot in: a neighbour seen across a gap in it must not
+            off = self._offset_from_target(pose, view, sw)
+            if off is not None and abs(off) > self.config.reentry_gate * sw.d_r:
+                if not self._g_gate_reported:
+                    events.append(f"re-entry: the row in view is {off:+.2f} m off the next row: driving on towards it")
+                    self._g_gate_reported = True
+                view = None
         st.view = view
         st.lateral_m = st.heading_error_deg = st.eor_distance = None
         row_found = view is not None
@@ -412,10 +496,14 @@ class FieldNavigator:
                 return FieldOutput(VelocityCommand.stop(), False, events + [f"row {st.row_index + 1} done"], "done")
             events.append(f"row {st.row_index + 1} done")
             st.row_index += 1
-            # the next row starts on the line where the last one ended
+            # the next row starts on the line where the last one ended, parallel to it, d_r across
             h = sw.plan.row_heading
             e = sw.plan.eor_along
             self.row_start = (sw.plan.origin[0] + e * math.cos(h), sw.plan.origin[1] + e * math.sin(h))
+            if sw.d_r is not None:
+                nx, ny = -math.sin(h), math.cos(h)
+                d = sw.sign * sw.d_r
+                self._next_prior = (wrap_angle(h + math.pi), (self.row_start[0] + d * nx, self.row_start[1] + d * ny))
             self._new_row()
             st.direction = self.side_for_row(st.row_index)
             st.behaviour, st.eor_distance, st.similarity, st.reentry_px = "row_following", None, None, None

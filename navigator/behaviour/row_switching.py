@@ -33,6 +33,16 @@ from enum import Enum
 from navigator.robot.protocols import Pose2D, VelocityCommand, wrap_angle
 
 
+def hold_line_command(
+    pose: Pose2D, heading: float, lateral_error: float, v: float, heading_gain: float = 1.5, lateral_gain: float = 1.5
+) -> VelocityCommand:
+    """Drive along a line in direction ``heading``; ``lateral_error`` is the signed distance of
+    the robot left of the line (seen facing ``heading``). Steers against both errors."""
+    correction = max(-0.35, min(0.35, lateral_gain * lateral_error))
+    err = wrap_angle(heading - correction - pose.yaw)
+    return VelocityCommand(v, max(-0.5, min(0.5, heading_gain * err)))
+
+
 class RowSwitchState(str, Enum):
     A_EOR_DETECTED = "A"
     B_EXIT_ROW = "B"
@@ -177,11 +187,8 @@ class RowSwitcher:
         ``lateral_target``), steering against heading and lateral error."""
         c = self.config
         forward = math.cos(wrap_angle(heading - self.plan.row_heading))  # +1 along the row, -1 against it
-        lat_err = self.lateral(pose) - lateral_target
-        correction = max(-0.35, min(0.35, c.lateral_gain * lat_err)) * forward
-        err = wrap_angle(heading - correction - pose.yaw)
-        w = max(-0.5, min(0.5, c.heading_gain * err))
-        return VelocityCommand(v, w)
+        lat_err = (self.lateral(pose) - lateral_target) * forward
+        return hold_line_command(pose, heading, lat_err, v, c.heading_gain, c.lateral_gain)
 
     def _ramp(self, v: float, remaining: float) -> float:
         """Speed that comes to rest at the end of a leg (so the turn after it starts still)."""
