@@ -51,14 +51,15 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 def _cmd_detect(args: argparse.Namespace) -> int:
     from navigator.detect_cli import OutputPathError, check_outputs, run_batch
-    from navigator.perception.pipeline import Detector
+    from navigator.perception.pipeline import Detector, PerceptionConfig
     from navigator.perception.segment import ModelError
+    from navigator.perception.triangle_scan import TsmConfig
 
     _check_threads(args.threads)
     overlays = Path(args.overlays) if args.overlays else None
     try:
         check_outputs(Path(args.out), overlays)
-        detector = Detector(weights=args.weights, threads=args.threads)
+        detector = Detector(PerceptionConfig(tsm=TsmConfig.profile(args.tsm_profile)), weights=args.weights, threads=args.threads)
     except (ModelError, OutputPathError) as exc:
         raise UsageError(str(exc)) from exc
     return run_batch([Path(p) for p in args.paths], Path(args.out), grey=False, process=detector, overlays=overlays)
@@ -70,15 +71,19 @@ def _check_threads(n: int | None) -> None:
 
 
 def _cmd_tsm(args: argparse.Namespace) -> int:
+    from functools import partial
+
     from navigator.detect_cli import OutputPathError, check_outputs, run_batch
-    from navigator.perception.pipeline import analyse_mask
+    from navigator.perception.pipeline import PerceptionConfig, analyse_mask
+    from navigator.perception.triangle_scan import TsmConfig
 
     overlays = Path(args.overlays) if args.overlays else None
     try:
         check_outputs(Path(args.out), overlays)
     except OutputPathError as exc:
         raise UsageError(str(exc)) from exc
-    return run_batch([Path(p) for p in args.paths], Path(args.out), grey=True, process=analyse_mask, overlays=overlays)
+    process = partial(analyse_mask, cfg=PerceptionConfig(tsm=TsmConfig.profile(args.tsm_profile)))
+    return run_batch([Path(p) for p in args.paths], Path(args.out), grey=True, process=process, overlays=overlays)
 
 
 def _cmd_sim_render(args: argparse.Namespace) -> int:
@@ -239,12 +244,24 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--weights", default=None, help="ONNX weights (default: the committed model, or $ROWNAV_WEIGHTS)")
     d.add_argument("--threads", type=int, default=None, help="CPU threads for the network (default: up to 2)")
     d.add_argument("--overlays", metavar="DIR", help="also write a picture of each result (mask, row line, EOR) there")
+    d.add_argument(
+        "--tsm-profile",
+        choices=["rownav", "paper"],
+        default="rownav",
+        help="TSM variant: rownav (this project's, the default: better on CRDLD) or paper (the published script's parameters)",
+    )
     d.set_defaults(func=_cmd_detect)
 
     m = sub.add_parser(formatter_class=_Help, name="tsm", help="the same CSV from given skeleton masks (white rows on black), no network")
     m.add_argument("paths", nargs="+", metavar="PATH", help="mask files or folders of masks")
     m.add_argument("--out", required=True, metavar="FILE.csv", help="the CSV to write (one row per mask)")
     m.add_argument("--overlays", metavar="DIR", help="also write a picture of each result there")
+    m.add_argument(
+        "--tsm-profile",
+        choices=["rownav", "paper"],
+        default="rownav",
+        help="TSM variant: rownav (this project's, the default: better on CRDLD) or paper (the published script's parameters)",
+    )
     m.set_defaults(func=_cmd_tsm)
 
     sim = sub.add_parser(formatter_class=_Help, name="sim", help="the simulated field and robot")

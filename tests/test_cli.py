@@ -186,3 +186,12 @@ def test_overlay_caption_is_readable_text():
     draw_caption(img, "angle +1.0 deg   offset +3 px   turn none")
     box = img[6:40, 6:400]
     assert box.min() < 100 and box.max() == 255  # dark box, white glyphs
+
+
+def test_tsm_profile_option(masks, tmp_path):
+    out = tmp_path / "p.csv"
+    assert main(["tsm", str(masks), "--out", str(out), "--tsm-profile", "paper"]) == 0
+    by = {r["image"]: r for r in _rows(out)}
+    assert float(by["2.png"]["bottom_x"]) == pytest.approx(256, abs=3)
+    with pytest.raises(SystemExit):
+        main(["tsm", str(masks), "--out", str(out), "--tsm-profile", "other"])

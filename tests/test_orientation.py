@@ -50,3 +50,49 @@ def test_last_row_when_the_edge_is_on_the_turning_side():
     assert is_last_row(d, "right")
     assert not is_last_row(d, "left")
     assert not is_last_row(_decide((-320.0, -30.0, 256.0, 540.0, 830.0)), "right")
+
+
+def _field_frame(grass_left: bool):
+    """A 512 px frame and mask: rows from a vanishing point, soil between; with ``grass_left``
+    the outermost "row" on the left is the boundary of a grass verge, as a network marks it."""
+    import cv2
+
+    from tests.synth import perspective_rows
+
+    bottoms = (-60.0, 120.0, 256.0, 392.0, 572.0)
+    mask = perspective_rows(vp=(256.0, -60.0), bottoms=bottoms)
+    rgb = np.full((512, 512, 3), (110, 90, 75), np.uint8)  # soil
+    if grass_left:
+        poly = np.array([[0, 0], [256 + (120 - 256) * 60 / 571, 0], [120, 511], [0, 511]], np.int32)
+        cv2.fillPoly(rgb, [poly], (60, 140, 40))  # grass beyond the row at x=120
+        mask = perspective_rows(vp=(256.0, -60.0), bottoms=bottoms[1:])  # no crop row beyond: the verge edge is "a row"
+    return rgb, mask
+
+
+def test_a_verge_beyond_the_outermost_row_is_not_a_row():
+    from navigator.perception.orientation import turning_direction
+    from navigator.perception.triangle_scan import triangle_scan
+
+    rgb, mask = _field_frame(grass_left=True)
+    line = triangle_scan(mask)
+    without = turning_direction(mask, line)  # the mask alone: a row on each side, symmetric enough
+    with_rgb = turning_direction(mask, line, rgb=rgb)
+    assert with_rgb.peak_left < without.peak_left
+    assert with_rgb.turn == "right"  # the field edge is on the left
+
+
+def test_soil_beyond_the_outermost_row_changes_nothing():
+    from navigator.perception.orientation import turning_direction
+    from navigator.perception.triangle_scan import triangle_scan
+
+    rgb, mask = _field_frame(grass_left=False)
+    line = triangle_scan(mask)
+    a, b = turning_direction(mask, line), turning_direction(mask, line, rgb=rgb)
+    assert a.turn == b.turn == "none" and a.peak_left == b.peak_left and a.peak_right == b.peak_right
+
+
+def test_vegetation_index():
+    from navigator.perception.orientation import vegetation
+
+    img = np.array([[[60, 140, 40], [110, 90, 75], [200, 200, 200]]], np.uint8)
+    assert vegetation(img, 0.06).tolist() == [[True, False, False]]

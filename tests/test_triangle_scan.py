@@ -110,3 +110,55 @@ def test_complementary_filter_smooths_and_skips_missing_rows():
     assert not f(RowLine(False, width=512, height=512)).found
     with pytest.raises(ValueError):
         ComplementaryFilter(1.0)
+
+
+def test_paper_profile_finds_a_centred_row():
+    from tests.synth import perspective_rows
+
+    m = perspective_rows(vp=(256.0, -100.0), bottoms=(-44.0, 256.0, 556.0))
+    ln = triangle_scan(m, TsmConfig.paper())
+    assert ln.found and abs(ln.bottom_x - 256) <= 4  # integer search, first maximum across the 6 px line
+
+
+def test_only_the_narrow_paper_triangle_rejects_a_slanted_neighbour_through_the_anchor():
+    import cv2
+
+    m = np.zeros((512, 512), np.uint8)
+    cv2.line(m, (256, 0), (256, 511), 255, 6)  # the central row
+    # a slanted row crossing it in the anchor band (y = 51), 200 px off at the bottom: longer, so its line sum is larger
+    cv2.line(m, (234, 0), (456, 511), 255, 8)
+    wide = triangle_scan(m, TsmConfig(vertical_prior=0.0, anchor_candidates=1))  # bottom points a full width either side
+    assert abs(wide.bottom_x - 456) < 10
+    paper = triangle_scan(m, TsmConfig.paper())  # P only within A -/+ 100 px
+    assert abs(paper.bottom_x - 256) <= 4
+
+
+def test_paper_profile_falls_back_to_the_published_anchor_and_clamps_the_base():
+    import cv2
+
+    from navigator.perception.triangle_scan import PAPER_TSM
+
+    m = np.zeros((512, 512), np.uint8)
+    cv2.line(m, (300, 400), (300, 511), 255, 6)  # too short to reach any anchor band
+    cv2.line(m, (440, 420), (440, 511), 255, 6)  # beyond the triangle's base
+    ln = triangle_scan(m, TsmConfig.paper())
+    assert ln.found and ln.anchor_x == PAPER_TSM["fallback_x"] and ln.anchor_y == 0
+    assert abs(ln.bottom_x - 300) <= 4  # within B..C = clamp(277 -/+ 100, 200, 450); 440 is not
+    with pytest.raises(ValueError):
+        TsmConfig.profile("nope")
+
+
+def test_paper_profile_scales_to_other_mask_sizes():
+    from tests.synth import perspective_rows
+
+    m = perspective_rows(vp=(256.0, -100.0), bottoms=(-44.0, 300.0, 556.0))
+    small = cv2_resize(m, 256)
+    a = triangle_scan(m, TsmConfig.paper())
+    b = triangle_scan(small, TsmConfig.paper())
+    assert abs(a.bottom_x / 2 - b.bottom_x) <= 2
+
+
+def cv2_resize(m, size):
+    import cv2
+
+    return cv2.resize(m, (size, size), interpolation=cv2.INTER_AREA)

@@ -18,10 +18,26 @@ from navigator.perception.triangle_scan import RowLine
 
 
 @dataclass(frozen=True)
+class VergeConfig:
+    """Beyond the outermost row of a field lies a verge: a wide, continuous band of vegetation
+    with no row structure. A network that has never seen one marks the verge/soil boundary as
+    one more row; this check looks at the RGB pixels beyond the outermost row on each side and,
+    where they are mostly vegetation, does not count that "row"."""
+
+    enabled: bool = True
+    exg: float = 0.06  # normalised excess green 2g - r - b above which a pixel is vegetation
+    min_vegetation: float = 0.6  # share of vegetation pixels beyond the outermost row that makes it a verge
+    peak_rel: float = 0.35  # sweep maxima of at least this share of the side's highest count as rows
+    rows_from: float = 0.3  # the check looks at image rows below this fraction of H
+    min_region: float = 0.04  # the region beyond the row must cover this share of the checked image part
+
+
+@dataclass(frozen=True)
 class OrientationConfig:
     threshold: float = 6.0  # paper's empirical O_F threshold
     exclusion_deg: float = 8.0  # rays this close to the central row belong to it
     min_peak: float = 0.05  # the stronger side's peak must reach this fraction of H
+    verge: VergeConfig = VergeConfig()
 
 
 @dataclass(frozen=True)
@@ -37,14 +53,76 @@ class TurnDecision:
         return {"left": "right", "right": "left"}.get(self.turn)
 
 
-def turning_direction(mask: np.ndarray, line: RowLine, cfg: OrientationConfig = OrientationConfig()) -> TurnDecision:
+def vegetation(rgb: np.ndarray, exg: float) -> np.ndarray:
+    """Vegetation pixels by normalised excess green (2g - r - b of the chromaticities)."""
+    f = rgb.astype(np.float32)
+    total = f.sum(axis=2) + 1e-3
+    r, g, b = f[..., 0] / total, f[..., 1] / total, f[..., 2] / total
+    return (2 * g - r - b) > exg
+
+
+def outermost_row(sums: np.ndarray, rel: float) -> tuple[int, int, int] | None:
+    """The outermost local maximum of a side sweep (rays ordered from the side edge's top
+    inwards) of at least ``rel`` of the side's highest, with its extent (lo, peak, hi)."""
+    if sums.size == 0 or sums.max() <= 0:
+        return None
+    floor = rel * float(sums.max())
+    big = np.flatnonzero(sums >= floor)
+    i = int(big[0])
+    # climb to the top of that hill, then take the hill down to half its height each way
+    while i + 1 < len(sums) and sums[i + 1] >= sums[i]:
+        i += 1
+    half = 0.5 * float(sums[i])
+    lo = i
+    while lo > 0 and sums[lo - 1] >= half:
+        lo -= 1
+    hi = i
+    while hi + 1 < len(sums) and sums[hi + 1] >= half:
+        hi += 1
+    return lo, i, hi
+
+
+def beyond_is_verge(rgb: np.ndarray, mask_shape: tuple[int, int], line: RowLine, p: np.ndarray, side: str, cfg: VergeConfig) -> bool:
+    """Is the image region beyond the line A->p (towards the ``side`` border) mostly vegetation?"""
+    Hm, Wm = mask_shape
+    H, W = rgb.shape[:2]
+    sx, sy = W / Wm, H / Hm
+    ax, ay = (line.anchor_x + 0.5) * sx - 0.5, (line.anchor_y + 0.5) * sy - 0.5
+    px, py = (p[0] + 0.5) * sx - 0.5, (p[1] + 0.5) * sy - 0.5
+    step = max(1, W // 128)
+    small = rgb[::step, ::step]
+    ys = np.arange(small.shape[0], dtype=np.float32) * step
+    xs = np.arange(small.shape[1], dtype=np.float32) * step
+    y0 = cfg.rows_from * H
+    if abs(py - ay) < 1e-3:
+        return False
+    x_line = ax + (px - ax) * (ys - ay) / (py - ay)  # the row line's x at each image row
+    rows_ok = (ys >= y0) & (ys >= ay)  # the row line extended to the bottom edge
+    region = (xs[None, :] < x_line[:, None]) if side == "left" else (xs[None, :] > x_line[:, None])
+    region &= rows_ok[:, None]
+    n = int(region.sum())
+    if n == 0 or n < cfg.min_region * rows_ok.sum() * small.shape[1]:
+        return False
+    veg = vegetation(small, cfg.exg)
+    return float(veg[region].mean()) >= cfg.min_vegetation
+
+
+def turning_direction(
+    mask: np.ndarray, line: RowLine, cfg: OrientationConfig = OrientationConfig(), rgb: np.ndarray | None = None
+) -> TurnDecision:
+    """O_F from the mask; with the RGB frame, a "row" whose far side is a verge is not counted."""
     if not line.found:
         return TurnDecision("none", math.nan, 0.0, 0.0)
     m, scale = prepare_mask(mask)
     H = m.shape[0]
     peaks = []
     for side in ("left", "right"):
-        _, sums = side_sweep(m, line, side, cfg.exclusion_deg, scale)
+        pts, sums = side_sweep(m, line, side, cfg.exclusion_deg, scale)
+        if rgb is not None and cfg.verge.enabled and sums.size:
+            hill = outermost_row(sums, cfg.verge.peak_rel)
+            if hill is not None and beyond_is_verge(rgb, m.shape, line, pts[hill[1]], side, cfg.verge):
+                sums = sums.copy()
+                sums[: hill[2] + 1] = 0.0  # the verge boundary and anything beyond it
         peaks.append(float(sums.max()) if sums.size else 0.0)
     left, right = peaks
     if max(left, right) < cfg.min_peak * H:

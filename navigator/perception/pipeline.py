@@ -62,15 +62,20 @@ CSV_COLUMNS = ["image", "top_x", "bottom_x", "angle_deg", "offset_px", "turn", "
 
 
 def analyse_mask(
-    mask: np.ndarray, width: int | None = None, height: int | None = None, cfg: PerceptionConfig = PerceptionConfig()
+    mask: np.ndarray,
+    width: int | None = None,
+    height: int | None = None,
+    cfg: PerceptionConfig = PerceptionConfig(),
+    rgb: np.ndarray | None = None,
 ) -> Detection:
-    """Scans of a skeleton mask; results scaled to a width x height image (default: the mask's)."""
+    """Scans of a skeleton mask; results scaled to a width x height image (default: the mask's).
+    With the RGB frame, the turning direction also checks for a verge beyond the outermost row."""
     t0 = time.perf_counter()
     h, w = mask.shape[:2]
     W, H = width or w, height or h
     line = triangle_scan(mask, cfg.tsm)
     eor = end_of_row(mask, line, cfg.eor) if line.found else EndOfRow(False)
-    turn = turning_direction(mask, line, cfg.orientation)
+    turn = turning_direction(mask, line, cfg.orientation, rgb)
     sx, sy = W / w, H / h
     out_line = line.scaled(sx, sy, W, H) if (W, H) != (w, h) else line
     return Detection(W, H, out_line, eor.scaled(sy), turn, (time.perf_counter() - t0) * 1000, mask, line)
@@ -88,5 +93,5 @@ class Detector:
     def __call__(self, rgb: np.ndarray) -> Detection:
         t0 = time.perf_counter()
         skel = self.segmenter(rgb)
-        det = analyse_mask(skel.prob, rgb.shape[1], rgb.shape[0], self.cfg)
+        det = analyse_mask(skel.prob, rgb.shape[1], rgb.shape[0], self.cfg, rgb)
         return Detection(det.width, det.height, det.line, det.eor, det.turn, (time.perf_counter() - t0) * 1000, det.mask, det.mask_line)

@@ -38,6 +38,22 @@ class TsmConfig:
     refine_reach: float = 2.0  # how far (line widths) the refinement looks either side
     refine_passes: int = 1  # alternate refinements of A (with P_r fixed) and P_r after the scan
     vertical_prior: float = 0.25  # sigma (fraction of W) of a Gaussian preference for P below A (0 = off)
+    method: str = "rownav"  # "rownav" (this project's scan) or "paper" (the published script; see PAPER_TSM)
+
+    @classmethod
+    def paper(cls) -> TsmConfig:
+        """The published TSM (the authors' ``triangle_scan_rgb.py`` defaults): anchor columns
+        100-350 of 512, band s = 0.2 with a 40-pixel threshold (moved down up to twice, else
+        A = 277), bottom points B..C = clamp(A -/+ 100, 200, 450), mask thresholded at 200."""
+        return cls(method="paper", band_fraction=0.2, max_band_shifts=2)
+
+    @classmethod
+    def profile(cls, name: str) -> TsmConfig:
+        if name == "paper":
+            return cls.paper()
+        if name == "rownav":
+            return cls()
+        raise ValueError(f"unknown TSM profile {name!r}: rownav or paper")
 
 
 @dataclass(frozen=True)
@@ -162,8 +178,61 @@ def bottom_scan(
     return float(xs[0] + peak_centre(sums, i) * step), float(raw[i])
 
 
+PAPER_TSM = {
+    "columns": (100, 350),  # anchor search columns at 512 px
+    "threshold_px": 40,  # column sum in the band that accepts an anchor
+    "fallback_x": 277,  # A when no band passes
+    "half_base": 100,  # B, C = A -/+ this ...
+    "clamp": (200, 450),  # ... clamped to this range of the bottom edge
+    "binary": 200,  # mask threshold (of 255)
+}
+
+
+def triangle_scan_paper(mask: np.ndarray, cfg: TsmConfig | None = None) -> RowLine:
+    """The published TSM, vectorised: parameters of the authors' script at 512 px, scaled to
+    the mask's size. Integer pixel searches (first maximum wins), as the script does."""
+    cfg = cfg or TsmConfig.paper()
+    m, scale = prepare_mask(mask)
+    H, W = m.shape
+    if H < 4 or W < 4:
+        return RowLine(False, width=W, height=H)
+    binary = ((m.astype(np.float32) * scale) >= PAPER_TSM["binary"] / 255).astype(np.float32)
+    sx, sy = W / 512, H / 512
+    h = max(1, int(round(cfg.band_fraction * H)))
+    c0, c1 = int(round(PAPER_TSM["columns"][0] * sx)), int(round(PAPER_TSM["columns"][1] * sx)) + 1
+    ax, ay, band, support = PAPER_TSM["fallback_x"] * sx, 0.0, -1, 0.0
+    for k in range(cfg.max_band_shifts + 1):
+        y0 = k * h
+        if y0 + h > H:
+            break
+        sums = binary[y0 : y0 + h, c0:c1].sum(axis=0)
+        j = int(np.argmax(sums))
+        if sums[j] >= PAPER_TSM["threshold_px"] * sy:
+            ax, ay, band, support = float(c0 + j), float(y0), k, float(sums[j]) / h
+            break
+    lo, hi = (v * sx for v in PAPER_TSM["clamp"])
+    b = min(max(ax - PAPER_TSM["half_base"] * sx, lo), hi)
+    c = min(max(ax + PAPER_TSM["half_base"] * sx, lo), hi)
+    xs = np.arange(np.ceil(b), np.floor(c) + 1, dtype=np.float32)
+    if xs.size == 0:
+        return RowLine(False, width=W, height=H)
+    ends = np.stack([xs, np.full_like(xs, H - 1)], axis=1)
+    n = int(H - ay) + 1  # one sample per image row, like a drawn pixel line
+    s = line_sums(binary, np.array([ax, ay], np.float32), ends, samples=n)
+    i = int(np.argmax(s))
+    bx = float(xs[i])
+    length = max(1.0, math.hypot(bx - ax, H - 1 - ay))
+    fill = float(s[i]) / length
+    if s[i] <= 0:
+        return RowLine(False, width=W, height=H, support=support, fill=fill)
+    top_x = ax + (bx - ax) * (0 - ay) / (H - 1 - ay) if H - 1 > ay else ax
+    return RowLine(True, float(top_x), bx, float(ax), float(ay), W, H, support, fill, max(0, band))
+
+
 def triangle_scan(mask: np.ndarray, cfg: TsmConfig = TsmConfig()) -> RowLine:
     """Central crop row of a skeleton mask (bool, uint8 or float in [0,1]); never raises on content."""
+    if cfg.method == "paper":
+        return triangle_scan_paper(mask, cfg)
     m, scale = prepare_mask(mask)
     H, W = m.shape
     if H < 4 or W < 4:

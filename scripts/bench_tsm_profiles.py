@@ -1,0 +1,123 @@
+#!/usr/bin/env python
+"""The two TSM profiles side by side: this project's scan (``rownav``) and the published one
+(``paper``), on the TSM authors' masks (agreement with their script's output) and on the
+CRDLD test split (the labelled central row, from the labels and from the network's masks).
+
+    python scripts/bench_tsm_profiles.py [--json docs/bench/tsm_profiles.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from navigator.evaluate.labels import central_labelled_row  # noqa: E402
+from navigator.evaluate.report import emit_report, new_report  # noqa: E402
+from navigator.paths import shared_dataset  # noqa: E402
+from navigator.perception.imageio import list_images, read_image  # noqa: E402
+from navigator.perception.pipeline import PerceptionConfig, analyse_mask  # noqa: E402
+from navigator.perception.segment import RowSegmenter  # noqa: E402
+from navigator.perception.triangle_scan import TsmConfig, triangle_scan  # noqa: E402
+
+PROFILES = ("rownav", "paper")
+
+
+def agree(top, bottom, ref_top, ref_bottom, H=512) -> bool:
+    da = abs(math.degrees(math.atan2(bottom - top, H)) - math.degrees(math.atan2(ref_bottom - ref_top, H)))
+    return da <= 5 and abs(bottom - ref_bottom) <= 25
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args()
+    root = shared_dataset()
+    if root is None:
+        print("needs ../shared/data", file=sys.stderr)
+        return 2
+    authors = root.parent / "tsm-authors"
+    ref = {r["image"]: (float(r["top_x"]), float(r["bottom_x"])) for r in csv.DictReader(open(authors / "authors_tsm_central_row.csv"))}
+    report = new_report(benchmark="tsm_profiles")
+    seg = RowSegmenter()
+    test = root / "test"
+    images = list_images(test / "image")
+    labels, nets, gts = [], [], []
+    for p in images:
+        lab = cv2.imread(str(test / "label" / p.name), cv2.IMREAD_GRAYSCALE)
+        gt = central_labelled_row(lab)
+        if gt is None:
+            continue
+        s = 512 / lab.shape[1]
+        labels.append(cv2.resize(lab, (512, 512), interpolation=cv2.INTER_NEAREST))
+        rgb = read_image(p)
+        nets.append((seg(rgb).prob, rgb.shape[1], rgb.shape[0]))
+        gts.append((gt.top_x * s, gt.bottom_x * s, gt.angle_deg))
+    for prof in PROFILES:
+        cfg = TsmConfig.profile(prof)
+        res = {}
+        bad = []
+        ok = 0
+        for name, (t, b) in ref.items():
+            ln = triangle_scan(cv2.imread(str(authors / "mask" / name), cv2.IMREAD_GRAYSCALE), cfg)
+            if ln.found and agree(ln.top_x, ln.bottom_x, t, b):
+                ok += 1
+            else:
+                bad.append(name)
+        res["authors_masks_agree"] = ok
+        res["authors_masks_total"] = len(ref)
+        res["authors_masks_disagree"] = bad
+        for kind, masks in (("crdld_labels", [(m, 512, 512) for m in labels]), ("crdld_network", nets)):
+            within, errs = [], []
+            for (m, W, H), (_top, gt_bottom, gt_angle) in zip(masks, gts):
+                d = analyse_mask(m, W, H, PerceptionConfig(tsm=cfg))
+                sx = 512 / W
+                if d.line.found:
+                    bx = (d.line.bottom_x + 0.5) * sx - 0.5
+                    da = abs(d.line.angle_deg - gt_angle)
+                    within.append(da <= 5 and abs(bx - gt_bottom) <= 25)
+                    errs.append(da)
+                else:
+                    within.append(False)
+                    errs.append(float("inf"))
+            res[f"{kind}_within_5deg_25px"] = float(np.mean(within))
+            res[f"{kind}_median_angle_err_deg"] = float(np.median(errs))
+        # the whole pipeline on the authors' RGB frames, per crop, against their output
+        per_crop: dict[str, list[bool]] = {}
+        for name, (t, b) in ref.items():
+            rgb = read_image(authors / "rgb" / name)
+            d = analyse_mask(seg(rgb).prob, rgb.shape[1], rgb.shape[0], PerceptionConfig(tsm=cfg))
+            s512 = 512 / rgb.shape[1]
+            ok = d.line.found and agree(d.line.top_x * s512, d.line.bottom_x * s512, t, b)
+            per_crop.setdefault(name.rsplit("_", 1)[0], []).append(bool(ok))
+        res["pipeline_per_crop_agree"] = {k: f"{sum(v)}/{len(v)}" for k, v in sorted(per_crop.items())}
+        # turning direction on the real field-edge frames and false turns in the middle of the field
+        edge = root.parent / "field-edge-examples"
+        if edge.exists():
+            truth = {r["image"]: r["turn"] for r in csv.DictReader(open(edge / "turn.csv"))}
+            got = {}
+            for name in truth:
+                rgb = read_image(edge / "image" / name)
+                got[name] = analyse_mask(seg(rgb).prob, rgb.shape[1], rgb.shape[0], PerceptionConfig(tsm=cfg)).turn.turn
+            res["edge_frames_right_turn"] = f"{sum(got[n] == truth[n] for n in truth)}/{len(truth)}"
+            res["edge_frames_turns"] = got
+        false_turns = 0
+        for (m, W, H), lab in zip(nets, labels):
+            ref_turn = analyse_mask(lab, cfg=PerceptionConfig(tsm=cfg)).turn.turn
+            d = analyse_mask(m, W, H, PerceptionConfig(tsm=cfg))
+            false_turns += ref_turn == "none" and d.turn.turn != "none"
+        res["crdld_middle_false_turns"] = false_turns
+        report[prof] = res
+    report["frames_crdld"] = len(gts)
+    return emit_report(report, args.json)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
