@@ -53,8 +53,9 @@ class Release(_Cmd):
     type: Literal["release"] = "release"
 
 
-class Teleop(_Cmd):
-    type: Literal["teleop"] = "teleop"
+class Motion(BaseModel):
+    """A velocity an operator asks for (finite numbers; the robot's limits are its own)."""
+
     v: float  # m/s, forward positive
     w: float  # rad/s, counter-clockwise (left) positive
 
@@ -64,6 +65,10 @@ class Teleop(_Cmd):
         if not math.isfinite(x):
             raise ValueError("must be a finite number")
         return x
+
+
+class Teleop(_Cmd, Motion):
+    type: Literal["teleop"] = "teleop"
 
 
 class EStop(_Cmd):

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Set up (or update) the project's virtual environment in .venv: CPU PyTorch 2.13.0 first
-# (so nothing pulls a multi-GB CUDA build), then rownav with its dev extras.
+# (so nothing pulls a multi-GB CUDA build), then rownav with its dev extras. A second run with
+# an unchanged pyproject.toml installs nothing (and prints nothing).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-python3}
@@ -8,9 +9,25 @@ if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
 . .venv/bin/activate
-# pip here warns about every missing local index folder: keep its real errors only
-pip_quiet() { python -m pip -q "$@" 2> >(grep -v "WARNING: Location" >&2); }
+stamp=.venv/.rownav-installed
+want=$(sha256sum pyproject.toml | cut -d' ' -f1)
+if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ] && python -c "import navigator, server, torch" 2>/dev/null; then
+  exit 0
+fi
+# pip here warns about every missing local index folder, and setuptools about editable
+# installs: show pip's messages only when it fails
+pip_quiet() {
+  local log
+  log=$(mktemp)
+  if ! python -m pip -q "$@" 2>"$log"; then
+    grep -v "WARNING: Location" "$log" >&2
+    rm -f "$log"
+    return 1
+  fi
+  rm -f "$log"
+}
 pip_quiet install --upgrade pip >/dev/null || true
 python -c "import torch, sys; sys.exit(0 if torch.__version__.startswith('2.13.0') else 1)" 2>/dev/null \
   || pip_quiet install "torch==2.13.0"
 pip_quiet install -e ".[dev]"
+echo "$want" > "$stamp"

@@ -10,7 +10,6 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import hmac
-import math
 import time
 from contextlib import asynccontextmanager
 from dataclasses import dataclass
@@ -20,9 +19,9 @@ from fastapi import Depends, FastAPI, Header, HTTPException, Request, WebSocket,
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse, JSONResponse, Response, StreamingResponse
 from fastapi.staticfiles import StaticFiles
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import ConfigDict
 
-from navigator.messages import EStop, EStopReset, Pause, PerceptionMsg, Release, Resume, Start, Stop, Takeover, Teleop
+from navigator.messages import EStop, EStopReset, Motion, Pause, PerceptionMsg, Release, Resume, Start, Stop, Takeover, Teleop
 from server.navproc import NavProcConfig
 from server.runs import RunStore
 from server.supervisor import Supervisor
@@ -49,17 +48,10 @@ class ServeSettings:
     record: bool = True
 
 
-class TeleopBody(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-    v: float = Field(description="m/s, forward positive")
-    w: float = Field(description="rad/s, counter-clockwise positive")
+class TeleopBody(Motion):
+    """POST /api/teleop: {v, w}; nothing else."""
 
-    @field_validator("v", "w")
-    @classmethod
-    def _finite(cls, x: float) -> float:
-        if not math.isfinite(x):
-            raise ValueError("must be a finite number")
-        return x
+    model_config = ConfigDict(extra="forbid")
 
 
 def state_json(sup: Supervisor, settings: ServeSettings) -> dict:

@@ -152,9 +152,20 @@ def test_similarity_that_never_drops_hands_over_to_odometry():
     assert b.x + c.robot_length / 2 == pytest.approx(6.0 + c.similarity_max_extra, abs=0.05)
 
 
-def test_reentry_without_a_row_in_view_fails():
+def test_reentry_without_a_row_in_view_enters_on_odometry():
     script = good_script()
     sw = RowSwitcher(plan())
+    robot = IdealRobot(Pose2D(3.2, 0.0, 0.0))
+    states, events = run(sw, robot, lambda s, p: {} if s is S.G_REENTER else script(s, p))
+    assert states[-1] is S.DONE and any("on odometry" in e for e in events)
+    assert robot.pose.y == pytest.approx(0.6, abs=0.05)  # on the line of the next row
+    assert robot.pose.x == pytest.approx(6.0 - RowSwitchConfig().blind_entry, abs=0.1)
+
+
+def test_reentry_that_goes_nowhere_fails():
+    cfg = RowSwitchConfig(blind_entry=99.0)  # never enter blind: only the search limit remains
+    script = good_script()
+    sw = RowSwitcher(plan(), cfg)
     states, _ = run(sw, IdealRobot(Pose2D(3.2, 0.0, 0.0)), lambda s, p: {} if s is S.G_REENTER else script(s, p))
     assert states[-1] is S.FAILED and sw.failure == "re-entry failed: no row in view"
 

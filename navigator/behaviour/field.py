@@ -65,7 +65,7 @@ class FieldNavigationConfig:
     first_vote_share: float = 0.02  # first row: share of its frames that must name the turn (and the other side 4x fewer)
     reentry_gate: float = 0.4  # G: a row further than this share of d_r from the next row's line is not the next row
     gap_travel: float = 3.0  # m driven along the row line with no row in view (a gap) before the row counts as lost (first row)
-    row_gate: float = 0.2  # m: only a row this close to the row line being followed is that row (not a neighbour)
+    row_gate: float = 0.12  # m: only a row this close to the row line being followed is that row (not a neighbour)
     row_prior_frames: int = 10  # frames of a new row after which its own line replaces the one the switch aimed at
     row_estimate_frames: int = 30  # frames in the running estimate of the row's direction
 
@@ -188,7 +188,13 @@ class FieldNavigator:
         ref = s[-1, 0]
         headings = ref + np.array([wrap_angle(h - ref) for h in s[:, 0]])
         h = wrap_angle(float(np.median(headings)))
-        return h, (float(s[-1, 1]), float(s[-1, 2]))
+        # the line's position: the median of the samples across it (a TSM line drifting towards a
+        # neighbouring row moves one sample at a time and cannot drag the median along quickly)
+        nx, ny = -math.sin(h), math.cos(h)
+        across = float(np.median(s[:, 1] * nx + s[:, 2] * ny))
+        last_across = float(s[-1, 1] * nx + s[-1, 2] * ny)
+        shift = across - last_across
+        return h, (float(s[-1, 1] + shift * nx), float(s[-1, 2] + shift * ny))
 
     def _along(self, p: Pose2D, heading: float) -> float:
         if self.row_start is None:
@@ -251,12 +257,12 @@ class FieldNavigator:
             self.row_start = (pose.x, pose.y)
         view = self._row_view(det)
         prior_frame = self._row_frame()
-        if view is not None and prior_frame is not None and (self._gap_since is not None or len(self._row_samples) < c.row_prior_frames):
+        if view is not None and prior_frame is not None:
             off = self._offset_from_line(pose, view, prior_frame)
             if off is not None and abs(off) > c.row_gate:
                 # entering a row or across a gap only the row on the line may be picked up, not a neighbour
                 if self._gap_since is None and not self._gate_reported:
-                    events.append(f"the row in view is {off:+.2f} m off the row line: not taken")
+                    events.append(f"the row in view is {off:+.2f} m off the row line: not taken (a neighbour?)")
                     self._gate_reported = True
                 view = None
         st.view = view

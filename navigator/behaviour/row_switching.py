@@ -80,6 +80,7 @@ class RowSwitchConfig:
     row_frames: int = 3  # G: frames in a row with the row found
     inside: float = 0.3  # G: m inside the row (past the EOR line) to count as entered
     reentry_search: float = 3.0  # G: m driven without finding the row before giving up
+    blind_entry: float = 1.0  # G: m inside the field without a row in view after which row following takes over
     timeouts: dict[str, float] = field(default_factory=lambda: {"A": 6.0, "B": 30.0, "C": 15.0, "D": 15.0, "E": 25.0, "F": 15.0, "G": 30.0})
 
 
@@ -346,6 +347,13 @@ class RowSwitcher:
             self._enter(RowSwitchState.DONE, p)
             return SwitchOutput(VelocityCommand(c.reentry_speed, inp.steer or 0.0), self.state, "entered the next row")
         start = self._g_start_along if self._g_start_along is not None else a
+        if self._rows_seen == 0 and a <= self.eor_along - c.blind_entry:
+            # a metre into the field and still no row: a gap at its start, as far as we know;
+            # row following goes on along the line the switch aimed at
+            self._enter(RowSwitchState.DONE, p)
+            return SwitchOutput(
+                VelocityCommand(c.reentry_speed * 0.75, 0.0), self.state, "entered the next row on odometry: no row in view yet (a gap?)"
+            )
         if start - a > c.reentry_search and self._rows_seen == 0:
             return self._fail(p, "re-entry failed: no row in view")
         if inp.steer is not None and inp.row_found:
