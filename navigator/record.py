@@ -107,7 +107,6 @@ class RerunRecorder:
         self._last_mode: str | None = None
         self._last_event: str | None = None
         self._track: list[tuple[float, float]] = []
-        self._odom: list[tuple[float, float]] = []
         self._chunk = 0
         self._static(field)
 
@@ -155,7 +154,6 @@ class RerunRecorder:
         rec.log("cmd/w", rr.Scalars(state.cmd.w))
         pose = state.pose_true or state.pose
         self._track.append((pose.x, pose.y))
-        self._odom.append((state.pose.x, state.pose.y))
         rec.log(
             "world/robot",
             rr.Transform3D(translation=[pose.x, pose.y, 0.0], rotation=rr.RotationAxisAngle(axis=[0, 0, 1], radians=pose.yaw)),
@@ -178,7 +176,6 @@ class RerunRecorder:
         self.rec.log(f"world/trajectory/{self._chunk:05d}", rr.LineStrips3D([strip], colors=(220, 60, 60), radii=0.012))
         self._chunk += 1
         self._track = self._track[-1:]
-        self._odom = self._odom[-1:]
 
     def _log_frame(self, frame, det, state) -> None:
         rr, rec = self.rr, self.rec

@@ -172,7 +172,6 @@ class Navigator:
                 if self.manual_by == cmd.source:
                     return True, f"{cmd.source} already has manual control"
                 return False, f"manual control is held by {self.manual_by}"
-            self._paused_from = m
             self.mode = Mode.MANUAL
             self.manual_by = cmd.source
             self._teleop, self._teleop_t = VelocityCommand.stop(), -math.inf

@@ -202,7 +202,6 @@ async def _serve(conn, cfg: NavProcConfig) -> None:
                 if fresh:
                     if run is not None and nav.state is not None:
                         conn.send(run_msg(run.finish(nav.state)))
-                    world.robot.pose = world.robot.pose  # the robot starts where it stands
                     run = RunRecorder(store, world.field, cfg, live_stream)
                 result = nav.submit(cmd)
                 if fresh and not result.accepted:

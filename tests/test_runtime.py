@@ -164,6 +164,9 @@ def test_release_resumes_the_automation_from_where_it_paused():
     nav.submit(Start())
     steps(nav, bot, 10)
     automation = nav.automation
+    resumed = []
+    original = automation.on_resume
+    automation.on_resume = lambda: (resumed.append(True), original())
     nav.submit(Takeover())
     nav.submit(Teleop(v=0.0, w=0.3))  # the operator turns the robot a little
     steps(nav, bot, 3)
@@ -171,7 +174,7 @@ def test_release_resumes_the_automation_from_where_it_paused():
     assert r.accepted and r.mode is Mode.AUTO
     s = steps(nav, bot, 3)
     assert nav.automation is automation and s.behaviour == "row_following" and s.cmd.v > 0
-    assert automation.follower.rejected == 0 or True  # the follower started afresh (on_resume)
+    assert resumed == [True]  # row following picked the row up afresh, once
 
 
 def test_release_without_an_automation_goes_idle():
