@@ -192,6 +192,7 @@ def run_corner(opts: TrialOptions, corner: str) -> dict:
         "robot_length": world.robot.config.length,
         "c_distance": ncfg.navigation.switch.robot_length + ncfg.navigation.switch.clearance,
         "events": [e for _, e in nav.events],
+        "event_times": [float(t) for t, _ in nav.events],
     }
 
 

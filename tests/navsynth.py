@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from navigator.geometry import CameraIntrinsics, CameraMount
@@ -56,16 +58,18 @@ class NoSimilarity:
         return S()
 
 
-def line_for_row(lateral: float, k: CameraIntrinsics = K, mount: CameraMount = MOUNT) -> tuple[float, float]:
-    """(top_x, bottom_x) of the image line of a straight row parallel to the robot, ``lateral``
-    metres to its left (negative: right), by inverting the ground projection at two image rows."""
+def line_for_row(lateral: float, k: CameraIntrinsics = K, mount: CameraMount = MOUNT, angle: float = 0.0) -> tuple[float, float]:
+    """(top_x, bottom_x) of the image line of a straight row ``lateral`` metres to the robot's
+    left (negative: right) at its centre, turned ``angle`` rad left of the robot's heading (0:
+    parallel), by inverting the ground projection at two image rows."""
+    slope_ground = math.tan(angle)
 
     def u_for(v: float) -> float:
         lo, hi = -4.0 * k.width, 5.0 * k.width
         for _ in range(80):
             mid = (lo + hi) / 2
             g = mount.ground_point(k, mid, v)
-            if g[1] > lateral:  # further left than wanted: move right in the image
+            if g[1] > lateral + slope_ground * g[0]:  # further left than wanted: move right in the image
                 lo = mid
             else:
                 hi = mid

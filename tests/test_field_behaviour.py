@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from navigator.behaviour.field import FieldNavigationConfig, FieldNavigator
+from navigator.behaviour.field import FieldNavigationConfig, FieldNavigator, RowPrior
 from navigator.robot.protocols import Pose2D
 from tests.navsynth import MOUNT, K, NoSimilarity, detection, frame, line_for_row, v_for_distance
 
@@ -193,3 +193,104 @@ def test_switch_plan_uses_the_row_frame():
             break
     assert nav.switcher is not None
     assert abs(math.degrees(nav.switcher.plan.row_heading)) < 1.5
+
+
+def test_line_for_a_turned_row_matches_the_ground_projection():
+    from navigator.geometry import row_pose_from_image_line
+
+    top, bottom = line_for_row(0.0, angle=math.radians(8.0))
+    rp = row_pose_from_image_line(K, MOUNT, top, bottom)
+    # the robot is turned 8 degrees right of the row: heading error -8 degrees
+    assert math.degrees(rp.heading_error) == pytest.approx(-8.0, abs=0.3)
+
+
+def test_at_the_start_a_row_beside_the_robot_is_not_taken_for_its_own():
+    """Set down at the start of the first row, the robot may see a neighbour before its own row
+    (a curved row, a gap at the start): a row 30 cm to the side is not steered on."""
+    nav = make(initial_turn="left")
+    neighbour = line_for_row(-0.3)
+    events: list[str] = []
+    cmds = []
+    for i in range(8):
+        out = nav.step(DT, Pose2D(0.03 * i, 0.0, 0.0), frame(i), detection(top_x=neighbour[0], bottom_x=neighbour[1]))
+        events += out.events
+        cmds.append(out.cmd.angular)
+    assert any("not taken" in e for e in events)
+    assert max(abs(w) for w in cmds) < 0.05  # drives on along its own line instead of turning
+    # its own row, a few centimetres off, is taken
+    near = line_for_row(0.05)
+    out = nav.step(DT, Pose2D(0.3, 0.0, 0.0), frame(9), detection(top_x=near[0], bottom_x=near[1]))
+    assert nav.status.view is not None and nav.status.follow_status == "tracking"
+
+
+def test_at_the_start_a_row_across_the_robots_heading_is_not_taken():
+    nav = make(initial_turn="left")
+    slanted = line_for_row(0.0, angle=math.radians(30.0))
+    nav.step(DT, Pose2D(0.0, 0.0, 0.0), frame(0), detection(top_x=slanted[0], bottom_x=slanted[1]))
+    assert nav.status.view is None
+
+
+def _new_row_after_switch(nav: FieldNavigator, aimed_lateral: float, d_r: float = 0.6) -> None:
+    """The state after a switch: the robot at the origin facing +x, the switch's aimed line
+    ``aimed_lateral`` m to its left."""
+    c = nav.config
+    nav._new_row(RowPrior(0.0, (0.0, aimed_lateral), c.reentry_gate * d_r, c.row_prior_heading_gate_deg))
+    nav.row_start = (0.0, 0.0)
+
+
+def test_a_new_row_off_the_aimed_line_by_less_than_the_reentry_gate_is_taken():
+    """d_r and the turns carry errors: the row entered may lie 20 cm from the line the switch
+    aimed at; it is the row (the neighbours are a whole spacing away) and replaces the guess."""
+    nav = make(initial_turn="left")
+    _new_row_after_switch(nav, aimed_lateral=0.2)
+    row = line_for_row(0.0)
+    for i in range(nav.config.row_prior_frames + 5):
+        nav.step(DT, Pose2D(0.03 * i, 0.0, 0.0), frame(i), detection(top_x=row[0], bottom_x=row[1]))
+    assert nav.status.follow_status == "tracking"
+    h, pt = nav._row_frame()
+    assert abs(pt[1]) < 0.02  # the row line is now the row's own, not the aimed one
+
+
+def test_once_the_row_is_known_the_narrow_gate_applies():
+    nav = make(initial_turn="left")
+    _new_row_after_switch(nav, aimed_lateral=0.0)
+    row = line_for_row(0.0)
+    x = 0.0
+    for i in range(nav.config.row_prior_frames + 5):
+        nav.step(DT, Pose2D(x, 0.0, 0.0), frame(i), detection(top_x=row[0], bottom_x=row[1]))
+        x += 0.03
+    off = line_for_row(0.2)  # 20 cm off the known row line: a neighbour's edge, not the row
+    nav.step(DT, Pose2D(x, 0.0, 0.0), frame(99), detection(top_x=off[0], bottom_x=off[1]))
+    assert nav.status.view is None
+
+
+def test_a_new_row_slanted_against_the_last_rows_direction_is_not_taken():
+    """Rows are parallel: a line turned 9 degrees from the last row's direction is TSM pivoting on
+    the edge of a gap, and neither steers the robot nor teaches the row's direction."""
+    nav = make(initial_turn="left")
+    _new_row_after_switch(nav, aimed_lateral=0.0)
+    slanted = line_for_row(0.0, angle=math.radians(9.0))
+    for i in range(nav.config.row_prior_frames + 5):
+        nav.step(DT, Pose2D(0.03 * i, 0.0, 0.0), frame(i), detection(top_x=slanted[0], bottom_x=slanted[1]))
+        assert nav.status.view is None
+    h, _ = nav._row_frame()
+    assert abs(h) < 1e-9
+
+
+def test_a_frame_without_the_row_steers_along_the_row_line_not_on_the_last_command():
+    """A stale command held through a missed frame can swing the robot tens of degrees: with a
+    row line known, a frame without the row steers along that line."""
+    nav = make(initial_turn="left")
+    row = line_for_row(0.0)
+    x = 0.0
+    for i in range(20):
+        nav.step(DT, Pose2D(x, 0.0, 0.0), frame(i), detection(top_x=row[0], bottom_x=row[1]))
+        x += 0.03
+    # the last frame with a row asked for a hard turn (the row seen 15 cm to the left)...
+    left = line_for_row(0.1)
+    out = nav.step(DT, Pose2D(x, 0.0, 0.0), frame(20), detection(top_x=left[0], bottom_x=left[1]))
+    assert out.cmd.angular > 0.05
+    # ...the next frame has no row: the robot on the row line, along it, does not keep turning
+    out = nav.step(DT, Pose2D(x + 0.03, 0.0, 0.0), frame(21), detection(found=False))
+    assert nav.status.follow_status == "holding"
+    assert abs(out.cmd.angular) < 0.02

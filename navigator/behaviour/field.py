@@ -66,6 +66,10 @@ class FieldNavigationConfig:
     reentry_gate: float = 0.4  # G: a row further than this share of d_r from the next row's line is not the next row
     gap_travel: float = 3.0  # m driven along the row line with no row in view (a gap) before the row counts as lost (first row)
     row_gate: float = 0.12  # m: only a row this close to the row line being followed is that row (not a neighbour)
+    row_heading_gate_deg: float = 12.0  # a row line turned further than this from the row's direction is not the row
+    row_prior_heading_gate_deg: float = 5.0  # the same while the row's direction is the last row's (a new row)
+    start_gate: float = 0.15  # m: at the start the first row lies this close to the robot's centre line
+    start_heading_gate_deg: float = 20.0  # and is turned at most this much from the robot's heading
     row_prior_frames: int = 10  # frames of a new row after which its own line replaces the one the switch aimed at
     row_estimate_frames: int = 30  # frames in the running estimate of the row's direction
 
@@ -80,6 +84,19 @@ class RowView:
     source: str  # "tsm" (this frame's TSM) or "tracked" (searched near the last row line)
     width: int
     height: int
+
+
+@dataclass(frozen=True)
+class RowPrior:
+    """Where a row is expected before it has been seen: the line the switch aimed at (parallel to
+    the last row, d_r across), or for the first row the robot's own centre line. Until the row's
+    own samples replace it, only a row within ``gate_m`` across and ``gate_deg`` in direction of
+    it is taken as this row."""
+
+    heading: float  # rad, odometry frame
+    point: tuple[float, float]  # a point on the line, odometry frame
+    gate_m: float
+    gate_deg: float
 
 
 def opposite(side: str) -> str:
@@ -148,10 +165,10 @@ class FieldNavigator:
         self.row_length: float | None = None
         bottom = mount.ground_point(intrinsics, (intrinsics.width - 1) / 2, intrinsics.height - 1)
         self.bottom_view = bottom[0] if bottom else 1.0
-        self._new_row()
+        self._new_row(None)
 
     # -- per-row bookkeeping ---------------------------------------------------------------
-    def _new_row(self) -> None:
+    def _new_row(self, prior: RowPrior | None) -> None:
         self._row_samples: deque[tuple[float, float, float]] = deque(maxlen=self.config.row_estimate_frames)
         self._eor: deque[float | None] = deque(maxlen=self.config.eor_window)
         self._doubt_since: float | None = None
@@ -159,8 +176,7 @@ class FieldNavigator:
         self._frames_with_row = 0
         self._gap_since: float | None = None
         self._gate_reported = False
-        self._row_prior: tuple[float, tuple[float, float]] | None = getattr(self, "_next_prior", None)
-        self._next_prior = None
+        self._row_prior = prior
         self.follower.reset()
 
     def on_resume(self) -> None:
@@ -181,7 +197,7 @@ class FieldNavigator:
         """(row heading, a point on the row line) from the recent row-pose samples; early in a
         row, the line the switch aimed at (parallel to the last row, d_r across)."""
         if len(self._row_samples) < self.config.row_prior_frames and self._row_prior is not None:
-            return self._row_prior
+            return self._row_prior.heading, self._row_prior.point
         if not self._row_samples:
             return None
         s = np.array(self._row_samples)
@@ -195,6 +211,17 @@ class FieldNavigator:
         last_across = float(s[-1, 1] * nx + s[-1, 2] * ny)
         shift = across - last_across
         return h, (float(s[-1, 1] + shift * nx), float(s[-1, 2] + shift * ny))
+
+    def _row_gate(self) -> tuple[float, float]:
+        """How far (m) from the row line, and how far turned from it (rad), a row may lie and
+        still be this row. While the line is still the one the switch aimed at, its place is a
+        guess (d_r and the turns carry errors) but its direction is good (rows are parallel): the
+        gate is as wide as the re-entry gate across and narrow in angle. Once the row's own
+        samples carry the line, it is narrow across and follows the row's bends in angle."""
+        c = self.config
+        if self._row_prior is not None and len(self._row_samples) < c.row_prior_frames:
+            return max(c.row_gate, self._row_prior.gate_m), math.radians(self._row_prior.gate_deg)
+        return c.row_gate, math.radians(c.row_heading_gate_deg)
 
     def _along(self, p: Pose2D, heading: float) -> float:
         if self.row_start is None:
@@ -255,14 +282,22 @@ class FieldNavigator:
         events: list[str] = []
         if self.row_start is None:
             self.row_start = (pose.x, pose.y)
+            if st.row_index == 0 and self._row_prior is None:
+                # the robot is set down at the start of the first row, roughly along it: until the
+                # row is seen, a row far to the side of the robot or across its heading is a neighbour
+                self._row_prior = RowPrior(pose.yaw, (pose.x, pose.y), c.start_gate, c.start_heading_gate_deg)
         view = self._row_view(det)
         prior_frame = self._row_frame()
         if view is not None and prior_frame is not None:
-            off = self._offset_from_line(pose, view, prior_frame)
-            if off is not None and abs(off) > c.row_gate:
-                # entering a row or across a gap only the row on the line may be picked up, not a neighbour
+            off, turned = self._offset_from_line(pose, view, prior_frame)
+            gate_m, gate_rad = self._row_gate()
+            if off is not None and (abs(off) > gate_m or abs(turned) > gate_rad):
+                # entering a row or across a gap only the row on the line may be picked up, not a
+                # neighbour, nor a line slanted across the rows (TSM pivoting on a gap's edge)
                 if self._gap_since is None and not self._gate_reported:
-                    events.append(f"the row in view is {off:+.2f} m off the row line: not taken (a neighbour?)")
+                    events.append(
+                        f"the row in view is {off:+.2f} m, {math.degrees(turned):+.0f} deg off the row line: not taken (a neighbour?)"
+                    )
                     self._gate_reported = True
                 view = None
         st.view = view
@@ -311,6 +346,12 @@ class FieldNavigator:
                 events.append(f"row found again after {along - self._gap_since:.1f} m")
             self._gap_since = None
             return FieldOutput(out.cmd, True, events)
+        if prior_frame is not None and out.status == "holding":
+            # a frame or two without the row: steer along the row line, not on a stale command
+            h, pt = prior_frame
+            lat = (pose.x - pt[0]) * -math.sin(h) + (pose.y - pt[1]) * math.cos(h)
+            cmd = hold_line_command(pose, h, lat, out.cmd.linear, c.switch.heading_gain, c.switch.lateral_gain)
+            return FieldOutput(cmd, True, events)
         if prior_frame is not None and out.status in ("slowing", "lost"):
             # no row in view: a gap, as far as we know; drive on along the row line, slowly, looking
             if self._gap_since is None:
@@ -335,14 +376,15 @@ class FieldNavigator:
             return self._fail(f"row lost at {along:.1f} m into row {self.status.row_index + 1}", events)
         return FieldOutput(out.cmd, True, events)
 
-    def _offset_from_line(self, pose: Pose2D, view: RowView, frame_row) -> float | None:
-        """How far (m) the row in view lies from the row line being followed."""
+    def _offset_from_line(self, pose: Pose2D, view: RowView, frame_row) -> tuple[float | None, float]:
+        """How far (m) the row in view lies from the row line being followed, and how far (rad)
+        its direction is turned from the line's."""
         rp = row_pose_from_image_line(self.k.scaled(view.width, view.height), self.mount, view.line.top_x, view.line.bottom_x)
         if rp is None:
-            return None
+            return None, 0.0
         h, pt = frame_row
         lat = (pose.x - pt[0]) * -math.sin(h) + (pose.y - pt[1]) * math.cos(h)
-        return lat - rp.lateral_offset * math.cos(pose.yaw - h)
+        return lat - rp.lateral_offset * math.cos(pose.yaw - h), wrap_angle(pose.yaw - rp.heading_error - h)
 
     def _decide_direction(self) -> str | None:
         """The first row starts at a field edge (the paper's assumption): the side O_F names on
@@ -506,11 +548,14 @@ class FieldNavigator:
             h = sw.plan.row_heading
             e = sw.plan.eor_along
             self.row_start = (sw.plan.origin[0] + e * math.cos(h), sw.plan.origin[1] + e * math.sin(h))
+            prior = None
             if sw.d_r is not None:
                 nx, ny = -math.sin(h), math.cos(h)
                 d = sw.sign * sw.d_r
-                self._next_prior = (wrap_angle(h + math.pi), (self.row_start[0] + d * nx, self.row_start[1] + d * ny))
-            self._new_row()
+                point = (self.row_start[0] + d * nx, self.row_start[1] + d * ny)
+                gate = self.config.reentry_gate * sw.d_r
+                prior = RowPrior(wrap_angle(h + math.pi), point, gate, self.config.row_prior_heading_gate_deg)
+            self._new_row(prior)
             st.direction = self.side_for_row(st.row_index)
             st.behaviour, st.eor_distance, st.similarity, st.reentry_px = "row_following", None, None, None
             return FieldOutput(out.cmd, True, events)
