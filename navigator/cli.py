@@ -25,6 +25,8 @@ def _cmd_train(args: argparse.Namespace) -> int:
         data = [root / "train"]
         val = val or root / "test"
     _check_threads(args.threads)
+    if not 0.0 <= args.verge_paste <= 1.0:
+        raise UsageError("--verge-paste must be a share between 0 and 1")
     if args.input_size < 64 or args.input_size % 32:  # the stem and four poolings halve it five times
         raise UsageError("--input-size must be a multiple of 32, at least 64")
     for d in data + ([val] if val else []):
@@ -43,6 +45,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
         extra_weight=args.weight or [],
         full_res=not args.half_res_head,
         input_size=args.input_size,
+        verge_paste=args.verge_paste,
     )
     summary = train(cfg)
     print(f"trained {summary['parameters']} parameters on {summary['train_frames']} frames in {summary['minutes']} min -> {cfg.out}")
@@ -337,6 +340,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--half-res-head", action="store_true", help="predict at half the input resolution (faster, coarser)")
     t.add_argument("--input-size", type=int, default=256, help="network input in pixels a side (default 256)")
     t.add_argument("--limit", type=int, default=None, help="use only the first N frames of each folder (smoke runs)")
+    t.add_argument("--verge-paste", type=float, default=0.0,
+                   help="share of samples given a field edge: real vegetation pasted beyond the outermost row")  # fmt: skip
     t.set_defaults(func=_cmd_train)
     return p
 

@@ -1,7 +1,9 @@
 #!/usr/bin/env python
 """The two TSM profiles side by side: this project's scan (``rownav``) and the published one
 (``paper``), on the TSM authors' masks (agreement with their script's output) and on the
-CRDLD test split (the labelled central row, from the labels and from the network's masks).
+CRDLD test split (the labelled central row, from the labels and from the network's masks, also
+per field condition as grouped in ``scripts/crdld_conditions.toml``), the whole pipeline per crop
+on the authors' frames, and the turning direction on the real field-edge frames.
 
     python scripts/bench_tsm_profiles.py [--json docs/bench/tsm_profiles.json]
 """
@@ -16,6 +18,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import tomllib
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
@@ -28,6 +31,19 @@ from navigator.perception.segment import RowSegmenter  # noqa: E402
 from navigator.perception.triangle_scan import TsmConfig, triangle_scan  # noqa: E402
 
 PROFILES = ("rownav", "paper")
+CONDITIONS = Path(__file__).resolve().parent / "crdld_conditions.toml"
+
+
+def load_conditions(path: Path = CONDITIONS) -> dict[str, set[str]]:
+    """Condition name -> frame names (``N.jpg``), from inclusive ranges like ``"100-124"``."""
+    out = {}
+    for name, group in tomllib.loads(path.read_text()).items():
+        frames = set()
+        for r in group["frames"]:
+            a, _, b = str(r).partition("-")
+            frames.update(f"{i}.jpg" for i in range(int(a), int(b or a) + 1))
+        out[name] = frames
+    return out
 
 
 def agree(top, bottom, ref_top, ref_bottom, H=512) -> bool:
@@ -35,9 +51,26 @@ def agree(top, bottom, ref_top, ref_bottom, H=512) -> bool:
     return da <= 5 and abs(bottom - ref_bottom) <= 25
 
 
+def disagreement_figure(path: Path, rgb: np.ndarray, d, ref: tuple[float, float], name: str) -> None:
+    """The frame at 512 px with our mask (red), our central row (magenta) and the authors' (green)."""
+    im = cv2.resize(rgb, (512, 512))[:, :, ::-1].copy()
+    m = cv2.resize((d.mask > 0.5).astype(np.uint8), (512, 512)) > 0
+    im[m] = (0.55 * im[m] + (0, 0, 115)).astype(np.uint8)
+    s = 512 / rgb.shape[1]
+    cv2.line(im, (int(ref[0]), 0), (int(ref[1]), 511), (0, 255, 0), 3)
+    if d.line.found:
+        cv2.line(im, (int(d.line.top_x * s), 0), (int(d.line.bottom_x * s), 511), (255, 0, 255), 3)
+    for text, colour, y in ((name, (255, 255, 255), 30), ("authors' TSM", (0, 255, 0), 60), ("rownav", (255, 0, 255), 90)):
+        cv2.putText(im, text, (10, y), cv2.FONT_HERSHEY_SIMPLEX, 0.8, (0, 0, 0), 4, cv2.LINE_AA)
+        cv2.putText(im, text, (10, y), cv2.FONT_HERSHEY_SIMPLEX, 0.8, colour, 2, cv2.LINE_AA)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(path), cv2.resize(im, (384, 384), interpolation=cv2.INTER_AREA), [cv2.IMWRITE_JPEG_QUALITY, 85])
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", default=None)
+    ap.add_argument("--figures", default=None, help="folder for overlays of the authors' frames where the pipeline disagrees")
     args = ap.parse_args()
     root = shared_dataset()
     if root is None:
@@ -49,7 +82,7 @@ def main() -> int:
     seg = RowSegmenter()
     test = root / "test"
     images = list_images(test / "image")
-    labels, nets, gts = [], [], []
+    labels, nets, gts, names = [], [], [], []
     for p in images:
         lab = cv2.imread(str(test / "label" / p.name), cv2.IMREAD_GRAYSCALE)
         gt = central_labelled_row(lab)
@@ -58,8 +91,10 @@ def main() -> int:
         s = 512 / lab.shape[1]
         labels.append(cv2.resize(lab, (512, 512), interpolation=cv2.INTER_NEAREST))
         rgb = read_image(p)
-        nets.append((seg(rgb).prob, rgb.shape[1], rgb.shape[0]))
+        nets.append((seg(rgb).prob, rgb.shape[1], rgb.shape[0], rgb))
         gts.append((gt.top_x * s, gt.bottom_x * s, gt.angle_deg))
+        names.append(p.name)
+    conditions = load_conditions()
     for prof in PROFILES:
         cfg = TsmConfig.profile(prof)
         res = {}
@@ -74,10 +109,10 @@ def main() -> int:
         res["authors_masks_agree"] = ok
         res["authors_masks_total"] = len(ref)
         res["authors_masks_disagree"] = bad
-        for kind, masks in (("crdld_labels", [(m, 512, 512) for m in labels]), ("crdld_network", nets)):
+        for kind, masks in (("crdld_labels", [(m, 512, 512, None) for m in labels]), ("crdld_network", nets)):
             within, errs = [], []
-            for (m, W, H), (_top, gt_bottom, gt_angle) in zip(masks, gts):
-                d = analyse_mask(m, W, H, PerceptionConfig(tsm=cfg))
+            for (m, W, H, rgb), (_top, gt_bottom, gt_angle) in zip(masks, gts):
+                d = analyse_mask(m, W, H, PerceptionConfig(tsm=cfg), rgb)
                 sx = 512 / W
                 if d.line.found:
                     bx = (d.line.bottom_x + 0.5) * sx - 0.5
@@ -89,14 +124,24 @@ def main() -> int:
                     errs.append(float("inf"))
             res[f"{kind}_within_5deg_25px"] = float(np.mean(within))
             res[f"{kind}_median_angle_err_deg"] = float(np.median(errs))
+            if kind == "crdld_network":
+                by = {}
+                grouped = set().union(*conditions.values())
+                for cond, frames in list(conditions.items()) + [("other", None)]:
+                    sel = [w for w, n in zip(within, names) if (n in frames if frames is not None else n not in grouped)]
+                    missed = [n for w, n in zip(within, names) if not w and (n in frames if frames is not None else n not in grouped)]
+                    by[cond] = {"frames": len(sel), "within": int(sum(sel)), "within_pct": 100.0 * float(np.mean(sel)), "missed": missed}
+                res["crdld_network_by_condition"] = by
         # the whole pipeline on the authors' RGB frames, per crop, against their output
         per_crop: dict[str, list[bool]] = {}
         for name, (t, b) in ref.items():
             rgb = read_image(authors / "rgb" / name)
-            d = analyse_mask(seg(rgb).prob, rgb.shape[1], rgb.shape[0], PerceptionConfig(tsm=cfg))
+            d = analyse_mask(seg(rgb).prob, rgb.shape[1], rgb.shape[0], PerceptionConfig(tsm=cfg), rgb)
             s512 = 512 / rgb.shape[1]
             ok = d.line.found and agree(d.line.top_x * s512, d.line.bottom_x * s512, t, b)
             per_crop.setdefault(name.rsplit("_", 1)[0], []).append(bool(ok))
+            if not ok and args.figures and prof == PROFILES[0]:
+                disagreement_figure(Path(args.figures) / f"authors_{Path(name).stem}.jpg", rgb, d, (t, b), name)
         res["pipeline_per_crop_agree"] = {k: f"{sum(v)}/{len(v)}" for k, v in sorted(per_crop.items())}
         # turning direction on the real field-edge frames and false turns in the middle of the field
         edge = root.parent / "field-edge-examples"
@@ -105,13 +150,13 @@ def main() -> int:
             got = {}
             for name in truth:
                 rgb = read_image(edge / "image" / name)
-                got[name] = analyse_mask(seg(rgb).prob, rgb.shape[1], rgb.shape[0], PerceptionConfig(tsm=cfg)).turn.turn
+                got[name] = analyse_mask(seg(rgb).prob, rgb.shape[1], rgb.shape[0], PerceptionConfig(tsm=cfg), rgb).turn.turn
             res["edge_frames_right_turn"] = f"{sum(got[n] == truth[n] for n in truth)}/{len(truth)}"
             res["edge_frames_turns"] = got
         false_turns = 0
-        for (m, W, H), lab in zip(nets, labels):
+        for (m, W, H, rgb), lab in zip(nets, labels):
             ref_turn = analyse_mask(lab, cfg=PerceptionConfig(tsm=cfg)).turn.turn
-            d = analyse_mask(m, W, H, PerceptionConfig(tsm=cfg))
+            d = analyse_mask(m, W, H, PerceptionConfig(tsm=cfg), rgb)
             false_turns += ref_turn == "none" and d.turn.turn != "none"
         res["crdld_middle_false_turns"] = false_turns
         report[prof] = res

@@ -56,3 +56,57 @@ def test_train_at_another_input_size(tiny_set, tmp_path):
 def test_train_rejects_a_bad_input_size(tiny_set, tmp_path, capsys):
     assert main(["train", "--data", str(tiny_set), "--input-size", "100", "--out", str(tmp_path / "o")]) == 2
     assert "--input-size" in capsys.readouterr().err
+
+
+def _synthetic_field(s: int = 256):
+    """Soil with five straight labelled rows converging to the top, the middle one central."""
+    import cv2
+
+    rgb = np.full((s, s, 3), (120, 100, 80), np.uint8)
+    label = np.zeros((s, s), np.uint8)
+    for top, bottom in ((100, -60), (114, 40), (128, 128), (142, 216), (156, 316)):
+        cv2.line(label, (top, 0), (bottom, s - 1), 255, 1)
+    return rgb, label
+
+
+def test_verge_paste_covers_the_rows_beyond_a_kept_row_with_vegetation_and_drops_their_labels():
+    from navigator.perception.orientation import vegetation
+    from navigator.perception.training import _row_lines, paste_verge
+
+    rgb, label = _synthetic_field()
+    rows_before = len(_row_lines(label))
+    green = np.zeros((200, 32, 32, 3), np.uint8)
+    green[..., 1] = np.random.default_rng(0).integers(120, 200, size=(200, 32, 32))
+    for seed in range(12):
+        rng = np.random.default_rng(seed)
+        img, lab = paste_verge(rgb, label, green, rng)
+        changed = np.abs(img.astype(int) - rgb.astype(int)).sum(axis=2) > 30
+        assert changed.mean() > 0.03  # a verge was pasted
+        rows_after = _row_lines(lab)
+        assert 1 <= len(rows_after) < rows_before  # covered rows leave the label...
+        bottoms = [a * 255 + c for _, a, c in rows_after]
+        assert min(abs(b - 128) for b in bottoms) < 3  # ...the central row never does
+        # what was pasted is vegetation, and no labelled row is left under it
+        assert vegetation(img, 0.06)[changed].mean() > 0.8
+        assert ((lab >= 128) & erode(changed, 4)).sum() == 0
+
+
+def erode(m: np.ndarray, r: int) -> np.ndarray:
+    import cv2
+
+    return cv2.erode(m.astype(np.uint8), np.ones((2 * r + 1, 2 * r + 1), np.uint8)) > 0
+
+
+def test_verge_paste_leaves_a_frame_with_a_single_row_alone():
+    from navigator.perception.training import paste_verge
+
+    rgb = np.zeros((64, 64, 3), np.uint8)
+    label = np.zeros((64, 64), np.uint8)
+    label[:, 32] = 255
+    img, lab = paste_verge(rgb, label, np.full((4, 16, 16, 3), 200, np.uint8), np.random.default_rng(0))
+    assert img is rgb and lab is label
+
+
+def test_train_rejects_a_verge_paste_share_outside_0_1(tiny_set, tmp_path, capsys):
+    assert main(["train", "--data", str(tiny_set), "--verge-paste", "1.5", "--out", str(tmp_path / "o")]) == 2
+    assert "--verge-paste" in capsys.readouterr().err

@@ -37,6 +37,7 @@ class TrainConfig:
     limit: int | None = None
     input_size: int = INPUT_SIZE  # network input, pixels a side
     extra_weight: list[float] = field(default_factory=list)
+    verge_paste: float = 0.0  # share of samples given a pasted field edge (a verge) on one side
 
 
 def load_split(folder: Path, limit: int | None = None, size: int = INPUT_SIZE) -> tuple[np.ndarray, np.ndarray]:
@@ -69,6 +70,112 @@ def label_to_target(label: np.ndarray, full_res: bool = False) -> np.ndarray:
         return (thick >= 128).astype(np.float32)
     small = cv2.resize(thick, (label.shape[1] // 2, label.shape[0] // 2), interpolation=cv2.INTER_AREA)
     return (small >= 64).astype(np.float32)
+
+
+def vegetation_patches(images: np.ndarray, size: int = 32, min_share: float = 0.55, limit: int = 3000, seed: int = 0) -> np.ndarray:
+    """Square patches of dense vegetation cut from the training frames (K, size, size, 3): the
+    material a pasted verge is made of (real leaves and weeds, not a flat green)."""
+    from navigator.perception.orientation import vegetation
+
+    rng = np.random.default_rng(seed)
+    out = []
+    step = size // 2
+    for img in images:
+        veg = vegetation(img, 0.06).astype(np.float32)
+        share = cv2.boxFilter(veg, -1, (size, size), normalize=True)  # vegetation share of the window centred there
+        for cy in range(size // 2, img.shape[0] - size // 2 + 1, step):
+            for cx in range(size // 2, img.shape[1] - size // 2 + 1, step):
+                if share[cy, cx] >= min_share:
+                    out.append(img[cy - size // 2 : cy + size // 2, cx - size // 2 : cx + size // 2])
+    if not out:
+        return np.zeros((0, size, size, 3), np.uint8)
+    patches = np.stack(out)
+    if len(patches) > limit:
+        patches = patches[rng.choice(len(patches), limit, replace=False)]
+    return patches
+
+
+def vegetation_carpet(patches: np.ndarray, region: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """A carpet of real vegetation over ``region`` (s x s bool): patches dropped at random in
+    it with feathered edges, smaller towards the top of the image as the ground recedes (float32
+    RGB, s x s; outside the region only the base colour)."""
+    s, k = region.shape[0], patches.shape[1]
+    canvas = np.empty((s, s, 3), np.float32)
+    canvas[:] = np.median(patches[rng.integers(0, len(patches), 8)].reshape(-1, 3), axis=0) * rng.uniform(0.7, 0.95)
+    yy, xx = np.mgrid[0:k, 0:k].astype(np.float32)
+    soft = np.clip(1.6 - 1.6 * np.hypot(yy - k / 2 + 0.5, xx - k / 2 + 0.5) / (k / 2), 0, 1)[..., None]
+    where = np.flatnonzero(region)
+    n = int(min(150, 2 * region.sum() / (0.5 * k * k)))
+    for c in rng.choice(where, size=n):
+        cy, cx = divmod(int(c), s)
+        f = (0.4 + 1.2 * cy / s) * rng.uniform(0.8, 1.25)  # patch scale: the ground recedes upwards
+        m = cv2.getRotationMatrix2D((k / 2, k / 2), rng.uniform(-20, 20), f)
+        m[:, 2] += (cx - k / 2, cy - k / 2)
+        size = int(k * f) + 2
+        y0, x0 = max(0, cy - size // 2), max(0, cx - size // 2)
+        y1, x1 = min(s, cy + size // 2 + 1), min(s, cx + size // 2 + 1)
+        m[:, 2] -= (x0, y0)
+        p = patches[int(rng.integers(0, len(patches)))]
+        warped = cv2.warpAffine(p, m, (x1 - x0, y1 - y0), flags=cv2.INTER_LINEAR).astype(np.float32)
+        a = cv2.warpAffine(soft, m, (x1 - x0, y1 - y0), flags=cv2.INTER_LINEAR)[..., None]
+        canvas[y0:y1, x0:x1] = canvas[y0:y1, x0:x1] * (1 - a) + warped * a
+    return canvas
+
+
+def _row_lines(label: np.ndarray) -> list[tuple[np.ndarray, float, float]]:
+    """The labelled rows as (component mask, a, c) with x = a * y + c fitted to each row's pixels,
+    ordered left to right by where they cross the image's bottom row."""
+    n, comp = cv2.connectedComponents((label >= 128).astype(np.uint8), connectivity=8)
+    rows = []
+    h = label.shape[0]
+    for k in range(1, n):
+        ys, xs = np.nonzero(comp == k)
+        if len(ys) < 0.15 * h or ys.max() - ys.min() < 0.15 * h:
+            continue
+        a, c = np.polyfit(ys.astype(np.float64), xs.astype(np.float64), 1)
+        rows.append((comp == k, float(a), float(c)))
+    return sorted(rows, key=lambda r: r[1] * (h - 1) + r[2])
+
+
+def paste_verge(rgb: np.ndarray, label: np.ndarray, patches: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """A field edge: on one side of the central row, dense real vegetation from about half a row
+    spacing beyond some row outwards, over the rows there (which leave the label: a verge hides
+    them, and a verge is not a row). Returns the new image and label (unchanged if nothing fits)."""
+    rows = _row_lines(label)
+    s = label.shape[1]
+    if len(patches) == 0 or len(rows) < 2:
+        return rgb, label
+    bottoms = np.array([a * (s - 1) + c for _, a, c in rows])
+    centre = int(np.argmin(np.abs(bottoms - (s - 1) / 2)))
+    sides = ["left", "right"] if rng.random() < 0.5 else ["right", "left"]
+    for side in sides:
+        inward = list(range(centre, -1, -1)) if side == "left" else list(range(centre, len(rows)))
+        if len(inward) >= 2:
+            break
+    else:
+        return rgb, label
+    # the outermost row kept: at the most the central one (the robot in the field's outermost row)
+    keep = inward[int(rng.integers(0, len(inward) - 1))]
+    nxt = inward[inward.index(keep) + 1]
+    y = np.arange(s, dtype=np.float64)
+    x_keep = rows[keep][1] * y + rows[keep][2]
+    x_next = rows[nxt][1] * y + rows[nxt][2]
+    b = x_keep + rng.uniform(0.4, 0.7) * (x_next - x_keep)
+    ragged = cv2.GaussianBlur(rng.normal(0, 1, (s, 1)).astype(np.float32), (0, 0), 5)[:, 0]
+    b += ragged * rng.uniform(0, 0.5) * np.abs(x_next - x_keep)
+    cols = np.arange(s)[None, :]
+    region = cols < b[:, None] if side == "left" else cols > b[:, None]
+    region[: int(rng.uniform(0, 0.08) * s)] = False  # the verge may fade into the haze near the horizon
+    new_label = label.copy()
+    for k in inward[inward.index(keep) + 1 :]:
+        new_label[rows[k][0]] = 0
+    canvas = vegetation_carpet(patches, region, rng)
+    grey = canvas.mean(axis=2, keepdims=True)
+    canvas = grey + (canvas - grey) * rng.uniform(0.7, 1.2)  # from lush to dry grass
+    canvas *= rng.uniform(0.75, 1.15)
+    alpha = cv2.GaussianBlur(region.astype(np.float32), (0, 0), rng.uniform(1, 3))[..., None]
+    out = rgb.astype(np.float32) * (1 - alpha) + canvas * alpha
+    return np.clip(out, 0, 255).astype(np.uint8), new_label
 
 
 def augment(rgb: np.ndarray, label: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -138,6 +245,9 @@ def train(cfg: TrainConfig) -> dict:
     labels = np.concatenate([p[1] for p in parts])
     sample_w = np.concatenate(weights)
     val = load_split(cfg.val, cfg.limit, cfg.input_size) if cfg.val else None
+    patches = vegetation_patches(parts[0][0], seed=cfg.seed) if cfg.verge_paste > 0 else None
+    if patches is not None:
+        print(f"verge paste on {cfg.verge_paste:.0%} of samples, {len(patches)} vegetation patches", file=sys.stderr)
 
     model = RowUNet(cfg.widths, full_res=cfg.full_res)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=1e-4)
@@ -169,7 +279,10 @@ def train(cfg: TrainConfig) -> dict:
         for idx in bar:
             xs, ts = [], []
             for i in idx:
-                a, b = augment(images[i], labels[i], rng)
+                img, lab = images[i], labels[i]
+                if patches is not None and rng.random() < cfg.verge_paste:
+                    img, lab = paste_verge(img, lab, patches, rng)
+                a, b = augment(img, lab, rng)
                 xs.append(a)
                 ts.append(label_to_target(b, cfg.full_res))
             x = to_tensor(np.stack(xs))
