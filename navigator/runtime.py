@@ -245,7 +245,7 @@ class Navigator:
         if auto:
             assert self.automation is not None
             if self._resume_pending:
-                self.automation.on_resume()
+                self.automation.on_resume(pose)
                 self._resume_pending = False
             t2 = time.perf_counter()
             out = self.automation.step(dt, pose, frame, det)

@@ -294,3 +294,30 @@ def test_a_frame_without_the_row_steers_along_the_row_line_not_on_the_last_comma
     out = nav.step(DT, Pose2D(x + 0.03, 0.0, 0.0), frame(21), detection(found=False))
     assert nav.status.follow_status == "holding"
     assert abs(out.cmd.angular) < 0.02
+
+
+def test_after_a_takeover_the_row_is_picked_up_where_the_operator_left_the_robot():
+    """The operator drove the robot 30 cm sideways onto the row (e.g. round an obstacle) and
+    released it: the row under it is followed, not rejected for being off the old row line."""
+    nav = make(initial_turn="left")
+    row = line_for_row(0.0)
+    x = 0.0
+    for i in range(40):
+        nav.step(DT, Pose2D(x, 0.0, 0.0), frame(i), detection(top_x=row[0], bottom_x=row[1]))
+        x += 0.03
+    moved = Pose2D(x, 0.3, 0.0)
+    nav.on_resume(moved)
+    for i in range(40, 50):
+        nav.step(DT, moved, frame(i), detection(top_x=row[0], bottom_x=row[1]))
+    assert nav.status.view is not None and nav.status.follow_status == "tracking"
+
+
+def test_without_a_takeover_a_row_30_cm_off_the_row_line_is_a_neighbour():
+    nav = make(initial_turn="left")
+    row = line_for_row(0.0)
+    x = 0.0
+    for i in range(40):
+        nav.step(DT, Pose2D(x, 0.0, 0.0), frame(i), detection(top_x=row[0], bottom_x=row[1]))
+        x += 0.03
+    nav.step(DT, Pose2D(x, 0.3, 0.0), frame(40), detection(top_x=row[0], bottom_x=row[1]))
+    assert nav.status.view is None

@@ -166,7 +166,7 @@ def test_release_resumes_the_automation_from_where_it_paused():
     automation = nav.automation
     resumed = []
     original = automation.on_resume
-    automation.on_resume = lambda: (resumed.append(True), original())
+    automation.on_resume = lambda pose=None: (resumed.append(True), original(pose))
     nav.submit(Takeover())
     nav.submit(Teleop(v=0.0, w=0.3))  # the operator turns the robot a little
     steps(nav, bot, 3)

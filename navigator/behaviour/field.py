@@ -179,9 +179,14 @@ class FieldNavigator:
         self._row_prior = prior
         self.follower.reset()
 
-    def on_resume(self) -> None:
+    def on_resume(self, pose: Pose2D | None = None) -> None:
         """After a takeover the robot may have moved: row following picks the row up afresh
-        and the EOR vote starts over; a manoeuvre continues from its state."""
+        (the row line is where the operator left the robot, as at a start) and the EOR vote
+        starts over; a manoeuvre continues from its state."""
+        if pose is not None and self.switcher is None:
+            c = self.config
+            self._row_samples.clear()
+            self._row_prior = RowPrior(pose.yaw, (pose.x, pose.y), c.start_gate, c.start_heading_gate_deg)
         self.follower.reset()
         self._eor.clear()
         self._doubt_since = None
