@@ -69,7 +69,7 @@ class FieldNavigationConfig:
     row_heading_gate_deg: float = 12.0  # a row line turned further than this from the row's direction is not the row
     row_prior_heading_gate_deg: float = 5.0  # the same while the row's direction is the last row's (a new row)
     start_gate: float = 0.15  # m: at the start the first row lies this close to the robot's centre line
-    start_heading_gate_deg: float = 20.0  # and is turned at most this much from the robot's heading
+    start_heading_gate_deg: float = 10.0  # and is turned at most this much from the robot's heading
     row_prior_frames: int = 10  # frames of a new row after which its own line replaces the one the switch aimed at
     row_estimate_frames: int = 30  # frames in the running estimate of the row's direction
 
