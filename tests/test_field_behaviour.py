@@ -230,6 +230,16 @@ def test_at_the_start_a_row_across_the_robots_heading_is_not_taken():
     assert nav.status.view is None
 
 
+def follow(nav: FieldNavigator, steps: int, line: tuple[float, float] | None = None, x: float = 0.0, y: float = 0.0) -> float:
+    """``steps`` frames along +x (3 cm apart) that each show ``line`` (default: the row under
+    the robot); returns where the robot ends."""
+    top, bottom = line or line_for_row(0.0)
+    for i in range(steps):
+        nav.step(DT, Pose2D(x, y, 0.0), frame(i), detection(top_x=top, bottom_x=bottom))
+        x += 0.03
+    return x
+
+
 def _new_row_after_switch(nav: FieldNavigator, aimed_lateral: float, d_r: float = 0.6) -> None:
     """The state after a switch: the robot at the origin facing +x, the switch's aimed line
     ``aimed_lateral`` m to its left."""
@@ -243,9 +253,7 @@ def test_a_new_row_off_the_aimed_line_by_less_than_the_reentry_gate_is_taken():
     aimed at; it is the row (the neighbours are a whole spacing away) and replaces the guess."""
     nav = make(initial_turn="left")
     _new_row_after_switch(nav, aimed_lateral=0.2)
-    row = line_for_row(0.0)
-    for i in range(nav.config.row_prior_frames + 5):
-        nav.step(DT, Pose2D(0.03 * i, 0.0, 0.0), frame(i), detection(top_x=row[0], bottom_x=row[1]))
+    follow(nav, nav.config.row_prior_frames + 5)
     assert nav.status.follow_status == "tracking"
     h, pt = nav._row_frame()
     assert abs(pt[1]) < 0.02  # the row line is now the row's own, not the aimed one
@@ -254,11 +262,7 @@ def test_a_new_row_off_the_aimed_line_by_less_than_the_reentry_gate_is_taken():
 def test_once_the_row_is_known_the_narrow_gate_applies():
     nav = make(initial_turn="left")
     _new_row_after_switch(nav, aimed_lateral=0.0)
-    row = line_for_row(0.0)
-    x = 0.0
-    for i in range(nav.config.row_prior_frames + 5):
-        nav.step(DT, Pose2D(x, 0.0, 0.0), frame(i), detection(top_x=row[0], bottom_x=row[1]))
-        x += 0.03
+    x = follow(nav, nav.config.row_prior_frames + 5)
     off = line_for_row(0.2)  # 20 cm off the known row line: a neighbour's edge, not the row
     nav.step(DT, Pose2D(x, 0.0, 0.0), frame(99), detection(top_x=off[0], bottom_x=off[1]))
     assert nav.status.view is None
@@ -270,8 +274,8 @@ def test_a_new_row_slanted_against_the_last_rows_direction_is_not_taken():
     nav = make(initial_turn="left")
     _new_row_after_switch(nav, aimed_lateral=0.0)
     slanted = line_for_row(0.0, angle=math.radians(9.0))
-    for i in range(nav.config.row_prior_frames + 5):
-        nav.step(DT, Pose2D(0.03 * i, 0.0, 0.0), frame(i), detection(top_x=slanted[0], bottom_x=slanted[1]))
+    for _ in range(nav.config.row_prior_frames + 5):
+        follow(nav, 1, slanted)
         assert nav.status.view is None
     h, _ = nav._row_frame()
     assert abs(h) < 1e-9
@@ -281,11 +285,7 @@ def test_a_frame_without_the_row_steers_along_the_row_line_not_on_the_last_comma
     """A stale command held through a missed frame can swing the robot tens of degrees: with a
     row line known, a frame without the row steers along that line."""
     nav = make(initial_turn="left")
-    row = line_for_row(0.0)
-    x = 0.0
-    for i in range(20):
-        nav.step(DT, Pose2D(x, 0.0, 0.0), frame(i), detection(top_x=row[0], bottom_x=row[1]))
-        x += 0.03
+    x = follow(nav, 20)
     # the last frame with a row asked for a hard turn (the row seen 15 cm to the left)...
     left = line_for_row(0.1)
     out = nav.step(DT, Pose2D(x, 0.0, 0.0), frame(20), detection(top_x=left[0], bottom_x=left[1]))
@@ -300,24 +300,14 @@ def test_after_a_takeover_the_row_is_picked_up_where_the_operator_left_the_robot
     """The operator drove the robot 30 cm sideways onto the row (e.g. round an obstacle) and
     released it: the row under it is followed, not rejected for being off the old row line."""
     nav = make(initial_turn="left")
-    row = line_for_row(0.0)
-    x = 0.0
-    for i in range(40):
-        nav.step(DT, Pose2D(x, 0.0, 0.0), frame(i), detection(top_x=row[0], bottom_x=row[1]))
-        x += 0.03
-    moved = Pose2D(x, 0.3, 0.0)
-    nav.on_resume(moved)
-    for i in range(40, 50):
-        nav.step(DT, moved, frame(i), detection(top_x=row[0], bottom_x=row[1]))
+    x = follow(nav, 40)
+    nav.on_resume(Pose2D(x, 0.3, 0.0))
+    follow(nav, 10, x=x, y=0.3)
     assert nav.status.view is not None and nav.status.follow_status == "tracking"
 
 
 def test_without_a_takeover_a_row_30_cm_off_the_row_line_is_a_neighbour():
     nav = make(initial_turn="left")
-    row = line_for_row(0.0)
-    x = 0.0
-    for i in range(40):
-        nav.step(DT, Pose2D(x, 0.0, 0.0), frame(i), detection(top_x=row[0], bottom_x=row[1]))
-        x += 0.03
-    nav.step(DT, Pose2D(x, 0.3, 0.0), frame(40), detection(top_x=row[0], bottom_x=row[1]))
+    x = follow(nav, 40)
+    follow(nav, 1, x=x, y=0.3)
     assert nav.status.view is None
