@@ -196,18 +196,3 @@ def test_every_state_times_out_with_a_named_failure(state):
 def test_side_must_be_left_or_right():
     with pytest.raises(ValueError):
         RowSwitcher(plan(side="up"))
-
-
-def test_a_d_r_far_from_earlier_rows_is_the_row_beyond_and_not_taken():
-    """The next row's end lies in a gap, so R is found on the row beyond it (2 spacings): with
-    the earlier rows' d_r known, that R is rejected and the robot crosses one spacing."""
-    sw = RowSwitcher(plan(fallback_dr=0.6))
-    states, events = run(sw, IdealRobot(Pose2D(3.2, 0.0, 0.0)), good_script(next_row_y=1.2))
-    assert any("a gap in the next row" in e for e in events)
-    assert sw.d_r == 0.6 and states[-1] is S.DONE
-
-
-def test_a_d_r_close_to_earlier_rows_is_taken_as_measured():
-    sw = RowSwitcher(plan(fallback_dr=0.6))
-    run(sw, IdealRobot(Pose2D(3.2, 0.0, 0.0)), good_script(next_row_y=0.66))
-    assert sw.d_r == pytest.approx(0.66)

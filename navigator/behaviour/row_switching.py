@@ -77,7 +77,6 @@ class RowSwitchConfig:
     lateral_gain: float = 1.5  # straight legs along the row frame: rad of heading per m of lateral error
     reentry_frames: int = 6  # A: frames to look for R before using the fallback d_r
     dr_range: tuple[float, float] = (0.25, 1.6)  # plausible d_r, m
-    dr_agreement: float = 0.3  # with earlier rows' d_r known, R must give a d_r within this share of it
     row_frames: int = 3  # G: frames in a row with the row found
     inside: float = 0.3  # G: m inside the row (past the EOR line) to count as entered
     reentry_search: float = 3.0  # G: m driven without finding the row before giving up
@@ -258,15 +257,11 @@ class RowSwitcher:
         if inp.reentry is not None:
             self._a_frames += 1
             d_r = self.sign * ((inp.reentry[0] - self.plan.origin[0]) * self._n[0] + (inp.reentry[1] - self.plan.origin[1]) * self._n[1])
-            known = self.plan.fallback_dr
-            if not c.dr_range[0] <= d_r <= c.dr_range[1]:
-                event = f"re-entry point rejected: d_r {d_r:.2f} m out of range"
-            elif known is not None and abs(d_r - known) > c.dr_agreement * known:
-                # rows are drilled evenly: the next row's end hidden by a gap, R on the row beyond
-                event = f"re-entry point rejected: d_r {d_r:.2f} m against {known:.2f} m of earlier rows (a gap in the next row?)"
-            else:
+            if c.dr_range[0] <= d_r <= c.dr_range[1]:
                 self.d_r, self.reentry_point = d_r, inp.reentry
                 event = f"re-entry point found: d_r {d_r:.2f} m"
+            else:
+                event = f"re-entry point rejected: d_r {d_r:.2f} m out of range"
         else:
             self._a_frames += 1
         if self.d_r is None and self._a_frames >= c.reentry_frames:
