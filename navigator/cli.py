@@ -27,6 +27,8 @@ def _cmd_train(args: argparse.Namespace) -> int:
     _check_threads(args.threads)
     if not 0.0 <= args.verge_paste <= 1.0:
         raise UsageError("--verge-paste must be a share between 0 and 1")
+    if not 0.0 <= args.weed_paste <= 1.0:
+        raise UsageError("--weed-paste must be a share between 0 and 1")
     if args.input_size < 64 or args.input_size % 32:  # the stem and four poolings halve it five times
         raise UsageError("--input-size must be a multiple of 32, at least 64")
     for d in data + ([val] if val else []):
@@ -46,6 +48,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
         full_res=not args.half_res_head,
         input_size=args.input_size,
         verge_paste=args.verge_paste,
+        weed_paste=args.weed_paste,
     )
     summary = train(cfg)
     print(f"trained {summary['parameters']} parameters on {summary['train_frames']} frames in {summary['minutes']} min -> {cfg.out}")
@@ -342,6 +345,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--limit", type=int, default=None, help="use only the first N frames of each folder (smoke runs)")
     t.add_argument("--verge-paste", type=float, default=0.0,
                    help="share of samples given a field edge: real vegetation pasted beyond the outermost row")  # fmt: skip
+    t.add_argument("--weed-paste", type=float, default=0.0,
+                   help="share of samples given weeds: real vegetation clumps scattered between the rows")  # fmt: skip
     t.set_defaults(func=_cmd_train)
     return p
 

@@ -52,10 +52,7 @@ class CameraMount:
 
     def ray(self, k: CameraIntrinsics, u: float, v: float) -> np.ndarray:
         """Robot-frame direction of pixel (u, v)'s ray (optical z component scaled to 1)."""
-        p = math.radians(self.pitch_deg)
-        z_c = np.array([math.cos(p), 0.0, -math.sin(p)])
-        x_c = np.array([0.0, -1.0, 0.0])
-        y_c = np.cross(z_c, x_c)
+        x_c, y_c, z_c = self._axes()
         return (u - k.cx) / k.fx * x_c + (v - k.cy) / k.fy * y_c + z_c
 
     def ground_point(self, k: CameraIntrinsics, u: float, v: float) -> tuple[float, float] | None:
@@ -67,12 +64,31 @@ class CameraMount:
         t = self.height / -d[2]
         return float(self.forward + t * d[0]), float(self.lateral + t * d[1])
 
-    def to_robot(self, point_optical: tuple[float, float, float] | np.ndarray) -> tuple[float, float, float]:
-        """A camera optical-frame point (x right, y down, z forward) -> robot frame (x, y, z)."""
+    def _axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         p = math.radians(self.pitch_deg)
         z_c = np.array([math.cos(p), 0.0, -math.sin(p)])
         x_c = np.array([0.0, -1.0, 0.0])
-        y_c = np.cross(z_c, x_c)
+        return x_c, np.cross(z_c, x_c), z_c
+
+    def ground_points(self, k: CameraIntrinsics, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """``ground_point`` for arrays of pixels: (N, 2) robot-frame (forward, left) metres,
+        NaN at or above the horizon."""
+        x_c, y_c, z_c = self._axes()
+        a = ((np.asarray(u, np.float64) - k.cx) / k.fx)[:, None]
+        b = ((np.asarray(v, np.float64) - k.cy) / k.fy)[:, None]
+        d = a * x_c + b * y_c + z_c
+        t = np.where(d[:, 2] < -1e-6, self.height / np.maximum(-d[:, 2], 1e-9), np.nan)
+        return np.stack([self.forward + t * d[:, 0], self.lateral + t * d[:, 1]], axis=1)
+
+    def to_optical(self, point_robot: np.ndarray) -> np.ndarray:
+        """Robot-frame points (N, 3) -> the camera's optical frame (the inverse of ``to_robot``)."""
+        x_c, y_c, z_c = self._axes()
+        r = np.asarray(point_robot, np.float64) - np.array([self.forward, self.lateral, self.height])
+        return np.stack([r @ x_c, r @ y_c, r @ z_c], axis=1)
+
+    def to_robot(self, point_optical: tuple[float, float, float] | np.ndarray) -> tuple[float, float, float]:
+        """A camera optical-frame point (x right, y down, z forward) -> robot frame (x, y, z)."""
+        x_c, y_c, z_c = self._axes()
         q = np.asarray(point_optical, dtype=np.float64)
         r = q[0] * x_c + q[1] * y_c + q[2] * z_c
         return float(r[0] + self.forward), float(r[1] + self.lateral), float(r[2] + self.height)
@@ -111,3 +127,22 @@ def row_pose_from_image_line(
     # left normal of the row direction; the robot centre (origin) relative to the line
     lateral = (-g_near[0] * (-dy / n)) + (-g_near[1] * (dx / n))
     return RowPose(heading_error, lateral)
+
+
+def image_line_from_row_pose(
+    k: CameraIntrinsics, mount: CameraMount, heading_error: float, lateral_offset: float, near: float = 1.5, far: float = 5.0
+) -> tuple[float, float] | None:
+    """The image line (x at y = 0, x at y = H-1, in k's pixels) of a straight row on flat ground
+    seen with the robot at ``heading_error`` and ``lateral_offset`` from it (as ``RowPose``):
+    the inverse of ``row_pose_from_image_line``. Two points of the row, ``near`` and ``far``
+    metres along it from the robot, are projected. None if either is behind the camera."""
+    c, s = math.cos(heading_error), math.sin(heading_error)
+    normal = np.array([s, c])  # the row's left normal in the robot frame; its direction is (c, -s)
+    foot = -lateral_offset * normal
+    pts = np.array([[*(foot + t * np.array([c, -s])), 0.0] for t in (near, far)])
+    px = k.project(mount.to_optical(pts))
+    if not np.all(np.isfinite(px)) or abs(px[1, 1] - px[0, 1]) < 1e-6:
+        return None
+    slope = (px[1, 0] - px[0, 0]) / (px[1, 1] - px[0, 1])
+    top_x = px[0, 0] - slope * px[0, 1]
+    return float(top_x), float(top_x + slope * (k.height - 1))

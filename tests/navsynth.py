@@ -79,3 +79,22 @@ def line_for_row(lateral: float, k: CameraIntrinsics = K, mount: CameraMount = M
     u1, u2 = u_for(v1), u_for(v2)
     slope = (u2 - u1) / (v2 - v1)
     return u1 - slope * v1, u2
+
+
+def masked_detection(rows: list[float], tsm: float | None, turn: str = "none") -> Detection:
+    """A detection whose mask shows straight rows at the given lateral offsets (m, left
+    positive) and whose TSM line is the row at ``tsm`` (None: TSM found nothing). The mask is
+    at the image's size, so image and mask pixels agree."""
+    import cv2
+
+    mask = np.zeros((H, W), np.uint8)
+    for lateral in rows:
+        top, bottom = line_for_row(lateral)
+        cv2.line(mask, (round(top), 0), (round(bottom), H - 1), 255, 2)
+    if tsm is None:
+        line = RowLine(False, width=W, height=H)
+    else:
+        top, bottom = line_for_row(tsm)
+        line = RowLine(True, top, bottom, top, 0.0, W, H, 1.0, 1.0, 0)
+    o_f = {"left": 50.0, "right": 0.02}.get(turn, 1.0)
+    return Detection(W, H, line, EndOfRow(False), TurnDecision(turn, o_f, 1.0, 1.0), 0.0, mask, line)

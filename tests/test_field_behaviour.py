@@ -311,3 +311,93 @@ def test_without_a_takeover_a_row_30_cm_off_the_row_line_is_a_neighbour():
     x = follow(nav, 40)
     follow(nav, 1, x=x, y=0.3)
     assert nav.status.view is None
+
+
+def test_a_gap_longer_than_the_gap_travel_is_driven_through_while_the_rows_beside_it_go_on():
+    nav = make(initial_turn="left")
+    events: list[str] = []
+    neighbour = line_for_row(0.6)
+
+    def det(x):
+        if 1.0 <= x < 6.0:  # 5 m without this row's plants; the next row is in view all along
+            return detection(top_x=neighbour[0], bottom_x=neighbour[1])
+        return detection()
+
+    x, out = drive(nav, 0.0, det, 800, events)
+    assert nav.config.gap_travel < 5.0
+    assert out.outcome is None and nav.status.behaviour == "row_following"
+    found = [float(e.split("after ")[1].split(" m")[0]) for e in events if "row found again" in e]
+    assert found and found[0] > nav.config.gap_travel + 1.0
+
+    # the same gap with nothing in view: the row is lost after the gap travel
+    nav = make(initial_turn="left")
+    _, out = drive(nav, 0.0, lambda x: detection(found=1.0 > x or x >= 6.0), 800)
+    assert out.outcome is not None and "row lost" in out.outcome
+
+
+def test_when_tsm_picks_a_neighbour_the_row_on_the_row_line_is_searched_in_the_mask():
+    from tests.navsynth import masked_detection
+
+    # the robot starts on a sparse row; TSM locks onto the dense neighbour 34 cm to the left
+    nav = make(initial_turn="left")
+    events: list[str] = []
+    x, out = drive(nav, 0.0, lambda x: masked_detection([0.0, 0.34, -0.6], tsm=0.34), 30, events)
+    view = nav.status.view
+    assert view is not None and view.source in ("expected", "tracked")
+    own = line_for_row(0.0)
+    assert view.line.bottom_x == pytest.approx(own[1], abs=3) and view.line.top_x == pytest.approx(own[0], abs=6)
+    assert nav.status.follow_status == "tracking" and abs(out.cmd.angular) < 0.05
+    assert any("not taken" in e for e in events)
+    # TSM found nothing at all: the row on the line is still found (then tracked from there)
+    nav = make(initial_turn="left")
+    drive(nav, 0.0, lambda x: masked_detection([0.0, 0.6], tsm=None), 1)
+    assert nav.status.view is not None and nav.status.view.source == "expected"
+    # and with no row on the line in the mask, nothing is taken
+    nav = make(initial_turn="left")
+    drive(nav, 0.0, lambda x: masked_detection([0.34, -0.6], tsm=0.34), 5)
+    assert nav.status.view is None
+
+
+def test_the_rows_beside_the_first_row_give_the_spacing_for_the_first_switch():
+    from tests.navsynth import masked_detection
+
+    nav = make(initial_turn="left")
+    assert nav.row_spacing is None
+    drive(nav, 0.0, lambda x: masked_detection([-1.2, -0.6, 0.0, 0.6, 1.2], tsm=0.0, turn="left"), 40)
+    assert nav.row_spacing == pytest.approx(0.6, abs=0.03)
+
+
+def test_o_f_is_voted_around_the_row_followed_not_around_the_neighbour_tsm_chose():
+    from tests.navsynth import masked_detection
+
+    # the robot in the field's first row (rows only to its left); TSM picks the neighbour, and
+    # O_F around the neighbour (rows on both sides of it) says "none" on every frame
+    nav = make()
+    drive(nav, 0.0, lambda x: masked_detection([0.0, 0.6, 1.2, 1.8], tsm=0.6, turn="none"), 40)
+    assert nav.status.votes.get("left", 0) > 20 and nav.status.votes.get("none", 0) == 0
+
+
+def test_an_earlier_switch_that_skipped_a_row_does_not_teach_the_fallback_d_r():
+    from navigator.behaviour.row_switching import RowSwitcher, RowSwitchState, SwitchPlan
+    from tests.navsynth import masked_detection
+
+    def done(d_r: float) -> RowSwitcher:
+        sw = RowSwitcher(SwitchPlan("left", 0.0, (0.0, 0.0), 6.0, 1.2))
+        sw.d_r, sw.state = d_r, RowSwitchState.DONE
+        return sw
+
+    nav = make(initial_turn="left")
+    nav.switches = [done(1.21), done(0.62)]  # the first took the row beyond a gap
+    rows = [-1.2, -0.6, 0.0, 0.6, 1.2]
+    drive(nav, 0.0, lambda x: masked_detection(rows, tsm=0.0), 30)
+    drive(nav, 0.3, eor_at(6.0), 400)
+    plan = nav.switcher.plan
+    assert plan.spacing == pytest.approx(0.6, abs=0.03) and plan.fallback_dr == 0.62
+    assert plan.reference  # an EOR line was in view: B watches the similarity drop
+
+
+def test_a_switch_begun_by_odometry_has_no_reference_image_to_compare():
+    nav = make(initial_turn="left")
+    nav.row_length = 6.0
+    drive(nav, 0.0, lambda x: detection(found=x < 3.0), 600)  # the row's last metres show nothing
+    assert nav.switcher is not None and not nav.switcher.plan.reference

@@ -196,3 +196,41 @@ def test_every_state_times_out_with_a_named_failure(state):
 def test_side_must_be_left_or_right():
     with pytest.raises(ValueError):
         RowSwitcher(plan(side="up"))
+
+
+def test_a_re_entry_point_two_rows_away_is_rejected_against_the_row_spacing():
+    # the next row's end lies in a gap: R is found on the row beyond it, 1.2 m across
+    sw = RowSwitcher(plan(spacing=0.6))
+    script = good_script(next_row_y=1.2)
+    states, events = run(sw, IdealRobot(Pose2D(3.2, 0.0, 0.0)), script)
+    assert any("the rows are 0.60 m apart" in e for e in events)
+    assert states[-1] is S.DONE and sw.d_r == 0.6  # the row spacing seen in the row
+    assert any("the row spacing seen in the row" in e for e in events)
+    # earlier rows' d_r, where there is one, comes before the spacing
+    sw = RowSwitcher(plan(spacing=0.6, fallback_dr=0.58))
+    run(sw, IdealRobot(Pose2D(3.2, 0.0, 0.0)), script)
+    assert sw.d_r == 0.58
+
+
+def test_a_re_entry_point_that_agrees_with_the_spacing_is_taken():
+    sw = RowSwitcher(plan(spacing=0.6))
+    run(sw, IdealRobot(Pose2D(3.2, 0.0, 0.0)), good_script(next_row_y=0.66))
+    assert sw.d_r == pytest.approx(0.66)
+
+
+def test_without_a_reference_image_the_row_is_left_on_odometry():
+    # the switch began with no EOR line in view (end of row by odometry): no similarity to watch
+    sw = RowSwitcher(plan(reference=False))
+    robot = IdealRobot(Pose2D(3.2, 0.0, 0.0))
+    seen = []
+
+    def script(state, pose):
+        seen.append(set(sw.needs))
+        return good_script()(state, pose)
+
+    states, events = run(sw, robot, script)
+    assert states[-1] is S.DONE
+    assert not any("similarity" in n for n in seen)
+    assert "no reference image of the row's end: end of row by odometry" in events
+    b = dict((s.value, p) for s, p in sw.transitions)["B"]
+    assert b.x + RowSwitchConfig().robot_length / 2 == pytest.approx(6.0, abs=0.05)

@@ -110,3 +110,27 @@ def test_verge_paste_leaves_a_frame_with_a_single_row_alone():
 def test_train_rejects_a_verge_paste_share_outside_0_1(tiny_set, tmp_path, capsys):
     assert main(["train", "--data", str(tiny_set), "--verge-paste", "1.5", "--out", str(tmp_path / "o")]) == 2
     assert "--verge-paste" in capsys.readouterr().err
+
+
+def test_weed_paste_scatters_vegetation_between_the_rows_and_leaves_the_label_alone():
+    import cv2
+
+    from navigator.perception.orientation import vegetation
+    from navigator.perception.training import paste_weeds
+
+    rgb, label = _synthetic_field()
+    green = np.zeros((200, 32, 32, 3), np.uint8)
+    green[..., 1] = np.random.default_rng(0).integers(120, 200, size=(200, 32, 32))
+    dist = cv2.distanceTransform((label < 128).astype(np.uint8), cv2.DIST_L2, 3)
+    for seed in range(8):
+        img, lab = paste_weeds(rgb, label, green, np.random.default_rng(seed))
+        assert lab is label  # weeds are not rows
+        changed = np.abs(img.astype(int) - rgb.astype(int)).sum(axis=2) > 30
+        assert 0.002 < changed.mean() < 0.5  # weeds were scattered, the field is not covered
+        assert vegetation(img, 0.06)[changed].mean() > 0.8
+        assert not changed[dist <= 1.5].any()  # never on a labelled row
+
+
+def test_train_rejects_a_weed_paste_share_outside_0_1(tiny_set, tmp_path, capsys):
+    assert main(["train", "--data", str(tiny_set), "--weed-paste", "-0.1", "--out", str(tmp_path / "o")]) == 2
+    assert "--weed-paste" in capsys.readouterr().err

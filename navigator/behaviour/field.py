@@ -32,10 +32,12 @@ from navigator.behaviour.row_switching import (
     hold_line_command,
 )
 from navigator.control.row_following import RowFollower, RowFollowingConfig
-from navigator.geometry import CameraIntrinsics, CameraMount, row_pose_from_image_line
+from navigator.geometry import CameraIntrinsics, CameraMount, image_line_from_row_pose, row_pose_from_image_line
 from navigator.perception.end_of_row import end_of_row
+from navigator.perception.orientation import OrientationConfig, turning_direction
 from navigator.perception.pipeline import Detection
 from navigator.perception.reentry import reentry_point
+from navigator.perception.spacing import lateral_histogram, spacing_from_histogram
 from navigator.perception.tracking import scan_near
 from navigator.perception.triangle_scan import RowLine
 from navigator.robot.protocols import CameraFrame, Pose2D, VelocityCommand, wrap_angle
@@ -65,6 +67,7 @@ class FieldNavigationConfig:
     first_vote_share: float = 0.02  # first row: share of its frames that must name the turn (and the other side 4x fewer)
     reentry_gate: float = 0.4  # G: a row further than this share of d_r from the next row's line is not the next row
     gap_travel: float = 3.0  # m driven along the row line with no row in view (a gap) before the row counts as lost (first row)
+    neighbour_range: tuple[float, float] = (0.3, 1.6)  # m: a parallel row this far beside the line in a gap is a neighbour
     row_gate: float = 0.12  # m: only a row this close to the row line being followed is that row (not a neighbour)
     row_heading_gate_deg: float = 12.0  # a row line turned further than this from the row's direction is not the row
     row_prior_heading_gate_deg: float = 5.0  # the same while the row's direction is the last row's (a new row)
@@ -72,6 +75,7 @@ class FieldNavigationConfig:
     start_heading_gate_deg: float = 10.0  # and is turned at most this much from the robot's heading
     row_prior_frames: int = 10  # frames of a new row after which its own line replaces the one the switch aimed at
     row_estimate_frames: int = 30  # frames in the running estimate of the row's direction
+    orientation: OrientationConfig = field(default_factory=OrientationConfig)  # O_F around a row TSM did not choose
 
 
 @dataclass(frozen=True)
@@ -81,7 +85,7 @@ class RowView:
     line: RowLine  # image pixels
     mask_line: RowLine | None  # the same in the mask's pixels
     eor_y: float | None  # EOR line, image pixels
-    source: str  # "tsm" (this frame's TSM) or "tracked" (searched near the last row line)
+    source: str  # "tsm" (this frame's TSM), "tracked" (searched near the last line) or "expected" (near the row line)
     width: int
     height: int
 
@@ -163,6 +167,7 @@ class FieldNavigator:
         self.cross_scales: list[float] = []  # true/odometry crossing ratio of each switch, from the row seen in G
         self._g_shortfall: list[float] = []
         self.row_length: float | None = None
+        self._spacing_hist: np.ndarray | None = None  # summed over the rows followed: the rows beside them
         bottom = mount.ground_point(intrinsics, (intrinsics.width - 1) / 2, intrinsics.height - 1)
         self.bottom_view = bottom[0] if bottom else 1.0
         self._new_row(None)
@@ -175,6 +180,8 @@ class FieldNavigator:
         self._turn_votes = {"left": 0, "right": 0, "none": 0}
         self._frames_with_row = 0
         self._gap_since: float | None = None
+        self._neighbour_along: float | None = None  # where, in a gap, a row beside this one was last in view
+        self._neighbour_seen = False
         self._gate_reported = False
         self._row_prior = prior
         self.follower.reset()
@@ -190,7 +197,7 @@ class FieldNavigator:
         self.follower.reset()
         self._eor.clear()
         self._doubt_since = None
-        self._gap_since = None
+        self._gap_since = self._neighbour_along = None
 
     def side_for_row(self, row_index: int) -> str | None:
         if self.first_side is None:
@@ -256,6 +263,72 @@ class FieldNavigator:
         eor_y = eor.scaled(1 / sy).y if eor.found else None
         return RowView(line, ml, eor_y, "tracked", det.width, det.height)
 
+    def _scan_expected(self, pose: Pose2D, det: Detection | None, frame_row) -> RowView | None:
+        """The row searched in the mask near where the row line being followed should appear:
+        for frames where TSM found nothing or chose a neighbour (a sparse row beside a dense
+        one, a row's start in a gap), the row on the line is taken if the mask shows it."""
+        if det is None or det.mask is None or frame_row is None:
+            return None
+        h, pt = frame_row
+        lat = (pose.x - pt[0]) * -math.sin(h) + (pose.y - pt[1]) * math.cos(h)
+        mh, mw = det.mask.shape[:2]
+        expected = image_line_from_row_pose(self.k.scaled(mw, mh), self.mount, wrap_angle(pose.yaw - h), lat)
+        if expected is None:
+            return None
+        ml = scan_near(det.mask, *expected)
+        if not ml.found:
+            return None
+        line = ml.scaled(det.width / mw, det.height / mh, det.width, det.height)
+        if not self.follower.plausible(line):
+            return None
+        eor = end_of_row(det.mask, ml)
+        eor_y = eor.scaled(det.height / mh).y if eor.found else None
+        return RowView(line, ml, eor_y, "expected", det.width, det.height)
+
+    def _gate(self, pose: Pose2D, view: RowView | None, frame_row, events: list[str]) -> RowView | None:
+        """The view if it lies on the row line being followed (across and in direction), else None."""
+        if view is None or frame_row is None:
+            return view
+        off, turned = self._offset_from_line(pose, view, frame_row)
+        gate_m, gate_rad = self._row_gate()
+        if off is not None and (abs(off) > gate_m or abs(turned) > gate_rad):
+            c = self.config
+            if abs(turned) <= gate_rad and c.neighbour_range[0] <= abs(off) <= c.neighbour_range[1]:
+                self._neighbour_seen = True  # a row parallel to this one, beside it: still inside the field
+            # entering a row or across a gap only the row on the line may be picked up, not a
+            # neighbour, nor a line slanted across the rows (TSM pivoting on a gap's edge)
+            if self._gap_since is None and not self._gate_reported:
+                events.append(
+                    f"the row in view is {off:+.2f} m, {math.degrees(turned):+.0f} deg off the row line: not taken (a neighbour?)"
+                )
+                self._gate_reported = True
+            return None
+        return view
+
+    def _add_spacing_sample(self, det: Detection | None, view: RowView) -> None:
+        if det is None or det.mask is None or view.mask_line is None or view.source != "tsm":
+            return
+        mh, mw = det.mask.shape[:2]
+        hist = lateral_histogram(det.mask, self.k.scaled(mw, mh), self.mount, view.mask_line)
+        if hist is not None:
+            self._spacing_hist = hist if self._spacing_hist is None else self._spacing_hist + hist
+
+    @property
+    def row_spacing(self) -> float | None:
+        """The row spacing seen beside the rows followed so far (m), or None."""
+        return None if self._spacing_hist is None else spacing_from_histogram(self._spacing_hist)
+
+    def _turn_around(self, det: Detection | None, frame: CameraFrame | None, view: RowView) -> str | None:
+        """O_F's vote around the row being followed: the detection's own where TSM found this row,
+        else computed afresh around the line found near it (O_F around a neighbour says nothing)."""
+        if det is None:
+            return None
+        if view.source == "tsm":
+            return det.turn.turn
+        if det.mask is None or view.mask_line is None:
+            return None
+        return turning_direction(det.mask, view.mask_line, self.config.orientation, frame.rgb if frame is not None else None).turn
+
     def _observe_row(self, pose: Pose2D, view: RowView) -> None:
         ln = view.line
         rp = row_pose_from_image_line(self.k.scaled(view.width, view.height), self.mount, ln.top_x, ln.bottom_x)
@@ -291,28 +364,21 @@ class FieldNavigator:
                 # the robot is set down at the start of the first row, roughly along it: until the
                 # row is seen, a row far to the side of the robot or across its heading is a neighbour
                 self._row_prior = RowPrior(pose.yaw, (pose.x, pose.y), c.start_gate, c.start_heading_gate_deg)
-        view = self._row_view(det)
         prior_frame = self._row_frame()
-        if view is not None and prior_frame is not None:
-            off, turned = self._offset_from_line(pose, view, prior_frame)
-            gate_m, gate_rad = self._row_gate()
-            if off is not None and (abs(off) > gate_m or abs(turned) > gate_rad):
-                # entering a row or across a gap only the row on the line may be picked up, not a
-                # neighbour, nor a line slanted across the rows (TSM pivoting on a gap's edge)
-                if self._gap_since is None and not self._gate_reported:
-                    events.append(
-                        f"the row in view is {off:+.2f} m, {math.degrees(turned):+.0f} deg off the row line: not taken (a neighbour?)"
-                    )
-                    self._gate_reported = True
-                view = None
+        self._neighbour_seen = False
+        view = self._gate(pose, self._row_view(det), prior_frame, events)
+        if view is None:
+            view = self._gate(pose, self._scan_expected(pose, det, prior_frame), prior_frame, events)
         st.view = view
         st.lateral_m = st.heading_error_deg = None
         line = view.line if view is not None else None
         if view is not None:
             self._observe_row(pose, view)
-            if view.source == "tsm":  # O_F is computed around TSM's own line
+            self._add_spacing_sample(det, view)
+            turn = self._turn_around(det, frame, view)
+            if turn is not None:
                 self._frames_with_row += 1
-                self._turn_votes[det.turn.turn] = self._turn_votes.get(det.turn.turn, 0) + 1
+                self._turn_votes[turn] = self._turn_votes.get(turn, 0) + 1
         st.votes = dict(self._turn_votes)
         frame_row = self._row_frame()
         heading = frame_row[0] if frame_row else pose.yaw
@@ -349,7 +415,7 @@ class FieldNavigator:
         if out.status == "tracking":
             if self._gap_since is not None:
                 events.append(f"row found again after {along - self._gap_since:.1f} m")
-            self._gap_since = None
+            self._gap_since = self._neighbour_along = None
             return FieldOutput(out.cmd, True, events)
         if prior_frame is not None and out.status == "holding":
             # a frame or two without the row: steer along the row line, not on a stale command
@@ -362,14 +428,16 @@ class FieldNavigator:
             if self._gap_since is None:
                 self._gap_since = along
                 events.append(f"no row in view {along:.1f} m into row {st.row_index + 1}: driving on along it (a gap?)")
-            reach = (
-                c.gap_travel if self.row_length is None else max(c.gap_travel, self.row_length + 1.0 - along + (along - self._gap_since))
-            )
+            if self._neighbour_seen:
+                self._neighbour_along = along
+            # the rows beside this one go on: a gap in this row, however long, not the field's end
+            since = self._gap_since if self._neighbour_along is None else max(self._gap_since, self._neighbour_along)
+            reach = c.gap_travel if self.row_length is None else max(c.gap_travel, self.row_length + 1.0 - since)
             if self.row_length is not None and along >= self.row_length - 0.5 * c.eor_trigger:
                 # the row should end about here and no end is in view: the end of the row by odometry
                 events.append(f"no row in view near the known row end ({self.row_length:.1f} m): end of row by odometry")
                 return self._start_switch(pose, frame, det, None, self.row_length, prior_frame[0], prior_frame, events)
-            if along - self._gap_since <= reach:
+            if along - since <= reach:
                 h, pt = prior_frame
                 lat = (pose.x - pt[0]) * -math.sin(h) + (pose.y - pt[1]) * math.cos(h)
                 cmd = hold_line_command(pose, h, lat, c.doubt_speed, c.switch.heading_gain, c.switch.lateral_gain)
@@ -439,7 +507,14 @@ class FieldNavigator:
         u = (math.cos(heading), math.sin(heading))
         lat_start = (start[0] - origin[0]) * u[0] + (start[1] - origin[1]) * u[1]
         origin = (origin[0] + lat_start * u[0], origin[1] + lat_start * u[1])
+        spacing = self.row_spacing
         prior = [s.d_r for s in self.switches if s.d_r is not None and s.state is RowSwitchState.DONE]
+        if spacing is not None:
+            # an earlier switch that took the row beyond a gap (before the spacing was known) must not teach the rest
+            prior = [d for d in prior if abs(d - spacing) <= c.switch.dr_spacing_tolerance * spacing]
+        reference = frame is not None and view is not None and view.eor_y is not None
+        if reference:
+            self.similarity.set_reference(frame.rgb, view.eor_y * frame.rgb.shape[0] / view.height)
         plan = SwitchPlan(
             side=side,
             row_heading=heading,
@@ -448,15 +523,16 @@ class FieldNavigator:
             bottom_view=self.bottom_view,
             finish=finish,
             fallback_dr=float(np.median(prior)) if prior else None,
+            spacing=spacing,
+            reference=reference,
             cross_scale=float(np.clip(np.median(self.cross_scales), 0.8, 1.3)) if self.cross_scales else 1.0,
         )
         self.switcher = RowSwitcher(plan, c.switch)
         self._switch_eor: list[float] = []
         self._g_gate_reported = False
         dist = end_along - self._along(pose, heading)
-        events.append(f"EOR at {dist:.1f} m: {'last row' if finish else 'switching ' + side}")
-        if frame is not None and view is not None and view.eor_y is not None:
-            self.similarity.set_reference(frame.rgb, view.eor_y * frame.rgb.shape[0] / view.height)
+        apart = f" (rows {spacing:.2f} m apart)" if spacing is not None and not finish else ""
+        events.append(f"EOR at {dist:.1f} m: {'last row' if finish else 'switching ' + side}{apart}")
         st.direction = side
         return self._step_switching(0.0, pose, frame, det, events, view)
 

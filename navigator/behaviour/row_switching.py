@@ -77,6 +77,7 @@ class RowSwitchConfig:
     lateral_gain: float = 1.5  # straight legs along the row frame: rad of heading per m of lateral error
     reentry_frames: int = 6  # A: frames to look for R before using the fallback d_r
     dr_range: tuple[float, float] = (0.25, 1.6)  # plausible d_r, m
+    dr_spacing_tolerance: float = 0.3  # a d_r this share off the row spacing seen in the rows is not the next row
     row_frames: int = 3  # G: frames in a row with the row found
     inside: float = 0.3  # G: m inside the row (past the EOR line) to count as entered
     reentry_search: float = 3.0  # G: m driven without finding the row before giving up
@@ -95,6 +96,8 @@ class SwitchPlan:
     bottom_view: float  # m from the robot centre to the ground at the image's bottom edge
     finish: bool = False  # last row: exit into the headland and stop
     fallback_dr: float | None = None  # d_r when no re-entry point is found (e.g. previous rows')
+    reference: bool = True  # a reference image of the row's end was saved (B watches the similarity drop)
+    spacing: float | None = None  # row spacing seen from inside the rows: a d_r far from it is the row beyond a gap
     cross_scale: float = 1.0  # E drives d_r * this on odometry: the wheels' slip on the headland, learnt from earlier switches
 
 
@@ -173,7 +176,7 @@ class RowSwitcher:
         if s is RowSwitchState.A_EOR_DETECTED:
             return {"frame", "reentry"}
         if s is RowSwitchState.B_EXIT_ROW:
-            return {"frame", "similarity"} if self._drop_along is None else set()
+            return {"frame", "similarity"} if self._drop_along is None and self.plan.reference else set()
         if s is RowSwitchState.G_REENTER:
             return {"frame"}
         return set()
@@ -257,18 +260,26 @@ class RowSwitcher:
         if inp.reentry is not None:
             self._a_frames += 1
             d_r = self.sign * ((inp.reentry[0] - self.plan.origin[0]) * self._n[0] + (inp.reentry[1] - self.plan.origin[1]) * self._n[1])
-            if c.dr_range[0] <= d_r <= c.dr_range[1]:
+            spacing = self.plan.spacing
+            if not c.dr_range[0] <= d_r <= c.dr_range[1]:
+                event = f"re-entry point rejected: d_r {d_r:.2f} m out of range"
+            elif spacing is not None and abs(d_r - spacing) > c.dr_spacing_tolerance * spacing:
+                # the next row's end lies in a gap: R was found on the row beyond it (or on weeds)
+                event = f"re-entry point rejected: d_r {d_r:.2f} m, the rows are {spacing:.2f} m apart"
+            else:
                 self.d_r, self.reentry_point = d_r, inp.reentry
                 event = f"re-entry point found: d_r {d_r:.2f} m"
-            else:
-                event = f"re-entry point rejected: d_r {d_r:.2f} m out of range"
         else:
             self._a_frames += 1
         if self.d_r is None and self._a_frames >= c.reentry_frames:
-            if self.plan.fallback_dr is None:
+            if self.plan.fallback_dr is not None:
+                self.d_r = self.plan.fallback_dr
+                event = f"re-entry point not found: d_r {self.d_r:.2f} m from earlier rows"
+            elif self.plan.spacing is not None:
+                self.d_r = self.plan.spacing
+                event = f"re-entry point not found: d_r {self.d_r:.2f} m, the row spacing seen in the row"
+            else:
                 return self._fail(p, "re-entry failed: no next row in view")
-            self.d_r = self.plan.fallback_dr
-            event = f"re-entry point not found: d_r {self.d_r:.2f} m from earlier rows"
         if self.d_r is not None:
             self._enter(RowSwitchState.B_EXIT_ROW, p)
         return SwitchOutput(self._follow_or_hold(inp, c.exit_speed), self.state, event)
@@ -281,11 +292,14 @@ class RowSwitcher:
             start = self._start_along if self._start_along is not None else a
             expected = max(0.05, self.expected_drop_along - start)
             progress = (a - start) / expected
-            if inp.similarity is not None:
+            if inp.similarity is not None and self.plan.reference:
                 self.last_similarity = inp.similarity
                 if inp.similarity < c.similarity_threshold and progress >= c.similarity_min_progress:
                     self._drop_along = a
                     event = f"reference left the view (similarity {inp.similarity:.2f})"
+            if self._drop_along is None and not self.plan.reference and a >= self.expected_drop_along:
+                self._drop_along = a
+                event = "no reference image of the row's end: end of row by odometry"
             if self._drop_along is None and a > self.expected_drop_along + c.similarity_max_extra:
                 self._drop_along = a
                 event = "similarity did not drop: end of row by odometry"

@@ -38,6 +38,7 @@ class TrainConfig:
     input_size: int = INPUT_SIZE  # network input, pixels a side
     extra_weight: list[float] = field(default_factory=list)
     verge_paste: float = 0.0  # share of samples given a pasted field edge (a verge) on one side
+    weed_paste: float = 0.0  # share of samples given weeds scattered between the rows
 
 
 def load_split(folder: Path, limit: int | None = None, size: int = INPUT_SIZE) -> tuple[np.ndarray, np.ndarray]:
@@ -95,6 +96,29 @@ def vegetation_patches(images: np.ndarray, size: int = 32, min_share: float = 0.
     return patches
 
 
+def _stamp(canvas: np.ndarray, patch: np.ndarray, soft: np.ndarray, cy: int, cx: int, f: float, angle: float) -> None:
+    """Blend one patch, scaled by f and rotated, with a feathered round edge into ``canvas``
+    (float32 RGB, in place) centred at (cy, cx)."""
+    s_h, s_w = canvas.shape[:2]
+    k = patch.shape[0]
+    m = cv2.getRotationMatrix2D((k / 2, k / 2), angle, f)
+    m[:, 2] += (cx - k / 2, cy - k / 2)
+    size = int(k * f) + 2
+    y0, x0 = max(0, cy - size // 2), max(0, cx - size // 2)
+    y1, x1 = min(s_h, cy + size // 2 + 1), min(s_w, cx + size // 2 + 1)
+    if y1 <= y0 or x1 <= x0:
+        return
+    m[:, 2] -= (x0, y0)
+    warped = cv2.warpAffine(patch, m, (x1 - x0, y1 - y0), flags=cv2.INTER_LINEAR).astype(np.float32)
+    a = cv2.warpAffine(soft, m, (x1 - x0, y1 - y0), flags=cv2.INTER_LINEAR)[..., None]
+    canvas[y0:y1, x0:x1] = canvas[y0:y1, x0:x1] * (1 - a) + warped * a
+
+
+def _feather(k: int) -> np.ndarray:
+    yy, xx = np.mgrid[0:k, 0:k].astype(np.float32)
+    return np.clip(1.6 - 1.6 * np.hypot(yy - k / 2 + 0.5, xx - k / 2 + 0.5) / (k / 2), 0, 1)
+
+
 def vegetation_carpet(patches: np.ndarray, region: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """A carpet of real vegetation over ``region`` (s x s bool): patches dropped at random in
     it with feathered edges, smaller towards the top of the image as the ground recedes (float32
@@ -102,24 +126,37 @@ def vegetation_carpet(patches: np.ndarray, region: np.ndarray, rng: np.random.Ge
     s, k = region.shape[0], patches.shape[1]
     canvas = np.empty((s, s, 3), np.float32)
     canvas[:] = np.median(patches[rng.integers(0, len(patches), 8)].reshape(-1, 3), axis=0) * rng.uniform(0.7, 0.95)
-    yy, xx = np.mgrid[0:k, 0:k].astype(np.float32)
-    soft = np.clip(1.6 - 1.6 * np.hypot(yy - k / 2 + 0.5, xx - k / 2 + 0.5) / (k / 2), 0, 1)[..., None]
+    soft = _feather(k)
     where = np.flatnonzero(region)
     n = int(min(150, 2 * region.sum() / (0.5 * k * k)))
     for c in rng.choice(where, size=n):
         cy, cx = divmod(int(c), s)
         f = (0.4 + 1.2 * cy / s) * rng.uniform(0.8, 1.25)  # patch scale: the ground recedes upwards
-        m = cv2.getRotationMatrix2D((k / 2, k / 2), rng.uniform(-20, 20), f)
-        m[:, 2] += (cx - k / 2, cy - k / 2)
-        size = int(k * f) + 2
-        y0, x0 = max(0, cy - size // 2), max(0, cx - size // 2)
-        y1, x1 = min(s, cy + size // 2 + 1), min(s, cx + size // 2 + 1)
-        m[:, 2] -= (x0, y0)
-        p = patches[int(rng.integers(0, len(patches)))]
-        warped = cv2.warpAffine(p, m, (x1 - x0, y1 - y0), flags=cv2.INTER_LINEAR).astype(np.float32)
-        a = cv2.warpAffine(soft, m, (x1 - x0, y1 - y0), flags=cv2.INTER_LINEAR)[..., None]
-        canvas[y0:y1, x0:x1] = canvas[y0:y1, x0:x1] * (1 - a) + warped * a
+        angle = rng.uniform(-20, 20)
+        _stamp(canvas, patches[int(rng.integers(0, len(patches)))], soft, cy, cx, f, angle)
     return canvas
+
+
+def paste_weeds(rgb: np.ndarray, label: np.ndarray, patches: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Dense weeds: clumps of real vegetation scattered between the rows (never on a labelled
+    row), smaller towards the top as the ground recedes; the label is unchanged, since weeds are
+    not rows. Teaches the network not to bend a row's line towards a weed beside it."""
+    if len(patches) == 0:
+        return rgb, label
+    s = label.shape[0]
+    dist = cv2.distanceTransform((label < 128).astype(np.uint8), cv2.DIST_L2, 3)
+    margin = 3.0 + 7.0 * np.arange(s, dtype=np.float32)[:, None] / s  # rows widen towards the camera
+    where = np.flatnonzero(dist > margin)
+    if len(where) == 0:
+        return rgb, label
+    canvas = rgb.astype(np.float32)
+    soft = _feather(patches.shape[1])
+    for c in rng.choice(where, size=int(rng.integers(20, 110))):
+        cy, cx = divmod(int(c), s)
+        f = (0.15 + 0.6 * cy / s) * rng.uniform(0.7, 1.4)
+        f = min(f, 2.0 * (float(dist.flat[c]) - 2.0) / patches.shape[1])  # a clump stays 2 px clear of the row
+        _stamp(canvas, patches[int(rng.integers(0, len(patches)))], soft, cy, cx, f, rng.uniform(0, 360))
+    return np.clip(canvas, 0, 255).astype(np.uint8), label
 
 
 def _row_lines(label: np.ndarray) -> list[tuple[np.ndarray, float, float]]:
@@ -245,9 +282,10 @@ def train(cfg: TrainConfig) -> dict:
     labels = np.concatenate([p[1] for p in parts])
     sample_w = np.concatenate(weights)
     val = load_split(cfg.val, cfg.limit, cfg.input_size) if cfg.val else None
-    patches = vegetation_patches(parts[0][0], seed=cfg.seed) if cfg.verge_paste > 0 else None
+    patches = vegetation_patches(parts[0][0], seed=cfg.seed) if cfg.verge_paste > 0 or cfg.weed_paste > 0 else None
     if patches is not None:
-        print(f"verge paste on {cfg.verge_paste:.0%} of samples, {len(patches)} vegetation patches", file=sys.stderr)
+        print(f"verge paste on {cfg.verge_paste:.0%}, weed paste on {cfg.weed_paste:.0%} of samples, "
+              f"{len(patches)} vegetation patches", file=sys.stderr)  # fmt: skip
 
     model = RowUNet(cfg.widths, full_res=cfg.full_res)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=1e-4)
@@ -282,6 +320,8 @@ def train(cfg: TrainConfig) -> dict:
                 img, lab = images[i], labels[i]
                 if patches is not None and rng.random() < cfg.verge_paste:
                     img, lab = paste_verge(img, lab, patches, rng)
+                if patches is not None and cfg.weed_paste > 0 and rng.random() < cfg.weed_paste:
+                    img, lab = paste_weeds(img, lab, patches, rng)
                 a, b = augment(img, lab, rng)
                 xs.append(a)
                 ts.append(label_to_target(b, cfg.full_res))
