@@ -71,6 +71,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", default=None)
     ap.add_argument("--figures", default=None, help="folder for overlays of the authors' frames where the pipeline disagrees")
+    ap.add_argument("--weights", default=None, help="rownet.onnx to measure (default: the shipped model)")
     args = ap.parse_args()
     root = shared_dataset()
     if root is None:
@@ -79,7 +80,7 @@ def main() -> int:
     authors = root.parent / "tsm-authors"
     ref = {r["image"]: (float(r["top_x"]), float(r["bottom_x"])) for r in csv.DictReader(open(authors / "authors_tsm_central_row.csv"))}
     report = new_report(benchmark="tsm_profiles")
-    seg = RowSegmenter()
+    seg = RowSegmenter(args.weights)
     test = root / "test"
     images = list_images(test / "image")
     labels, nets, gts, names = [], [], [], []
