@@ -129,6 +129,7 @@ class PerceptionMsg(_State):
     eor_doubted: bool = False
     reentry: tuple[float, float] | None = None  # R
     d_r: float | None = None
+    row_spacing_m: float | None = None  # the spacing of the rows beside the ones followed (checks d_r)
     similarity: float | None = None
     o_f: float | None = None
     turn: str | None = None  # this frame's O_F decision

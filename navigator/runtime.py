@@ -321,6 +321,7 @@ class Navigator:
                     heading_error_deg=st.heading_error_deg if det is not None else None,
                     reentry=st.reentry_px,
                     d_r=st.d_r,
+                    row_spacing_m=a.row_spacing,
                     similarity=st.similarity,
                 )
             )

@@ -245,7 +245,7 @@ def test_state_round_trips_through_json():
     d = json.loads(text)
     for key in ("mode", "fsm_state", "row_index", "direction", "pose", "cmd", "perception", "timings", "event"):
         assert key in d
-    assert set(d["perception"]) >= {"A", "P_r", "dtheta_deg", "dl_px", "eor_y", "similarity", "reentry", "d_r", "o_f"}
+    assert set(d["perception"]) >= {"A", "P_r", "dtheta_deg", "dl_px", "eor_y", "similarity", "reentry", "d_r", "row_spacing_m", "o_f"}
 
 
 def test_commands_parse_from_json_and_reject_bad_values():

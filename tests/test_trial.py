@@ -60,6 +60,12 @@ def test_trial_writes_plot_json_and_readable_recordings(tiny_trial):
     assert (out / "trajectories.png").stat().st_size > 10_000
     full = json.loads((out / "trial.json").read_text())
     assert full["coverage_pct"] == s["coverage_pct"] and len(full["corners_detail"]) == 4
+    # every switch checked its re-entry point against the row spacing seen in the rows (60 cm)
+    import re
+
+    for c in full["corners_detail"]:
+        apart = [float(m) for e in c["events"] for m in re.findall(r"rows (\d\.\d\d) m apart", e)]
+        assert len(apart) == 3 and all(abs(a - 0.6) < 0.04 for a in apart), c["events"]
     assert set(full["transitions"]) == {"A->B", "B->C", "C->D", "D->E", "E->F"}
     from rerun.chunk import RrdReader
 

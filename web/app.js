@@ -151,6 +151,7 @@ function update(s) {
   $("dtheta").textContent = fmt(p.dtheta, 1); $("dl").textContent = fmt(p.dL, 0);
   $("eor").textContent = p.eor_distance_m != null ? `${fmt(p.eor_distance_m, 1)} m` : "–";
   $("similarity").textContent = fmt(p.similarity, 2);
+  $("spacing").textContent = p.row_spacing_m != null ? `${fmt(p.row_spacing_m, 2)} m` : "–";
   $("latency").textContent = s.latency_s != null ? fmt(1000 * s.latency_s, 0) : "–";
   $("estop-banner").hidden = mode !== "estop";
   const manualMine = mode === "manual" && s.manual_by === operator;
