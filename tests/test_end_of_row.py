@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from navigator.perception.end_of_row import end_of_row
+from navigator.perception.end_of_row import end_of_row, rows_beyond
 from navigator.perception.triangle_scan import triangle_scan
 from tests.synth import perspective_rows
 
@@ -34,3 +34,13 @@ def test_end_near_the_horizon_is_not_reported():
 def test_no_row_no_end():
     m = np.zeros((512, 512), np.uint8)
     assert not end_of_row(m, triangle_scan(m)).found
+
+
+def test_beyond_a_headland_the_mask_is_empty_beyond_a_gap_across_the_rows_it_is_not():
+    headland = perspective_rows(y_start=200)
+    above, below = rows_beyond(headland, 200)
+    assert above < 0.001 and below > 0.01
+    # every row has a gap from y = 175 to 200 (a gap across several rows): the rows resume beyond
+    gap = np.maximum(perspective_rows(y_start=200), perspective_rows(y_start=0) * (np.arange(512) < 175)[:, None])
+    above, below = rows_beyond(gap, 200)
+    assert above > 0.3 * below and above > 0.01

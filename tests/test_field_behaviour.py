@@ -401,3 +401,31 @@ def test_a_switch_begun_by_odometry_has_no_reference_image_to_compare():
     nav.row_length = 6.0
     drive(nav, 0.0, lambda x: detection(found=x < 3.0), 600)  # the row's last metres show nothing
     assert nav.switcher is not None and not nav.switcher.plan.reference
+
+
+def test_in_the_first_row_an_eor_with_rows_resuming_beyond_it_is_a_gap():
+    from navigator.perception.end_of_row import EndOfRow
+    from navigator.perception.pipeline import Detection
+    from tests.navsynth import H, W, masked_detection
+
+    def det_with_eor(end: float, resume: bool):
+        def det(x: float):
+            d = masked_detection([-0.6, 0.0, 0.6], tsm=0.0, turn="left")
+            v = v_for_distance(end - x)
+            mask = d.mask.copy()
+            if v is not None:
+                mask[: int(v)] = 0  # every row ends (or pauses) at the same place...
+                if resume:  # ...and the rows go on a metre further
+                    far = int(v_for_distance(end + 1.0 - x))
+                    mask[:far] = d.mask[:far]
+            eor = EndOfRow(v is not None, v)
+            return Detection(W, H, d.line, eor, d.turn, 0.0, mask, d.line)
+
+        return det
+
+    nav = make(initial_turn="left")
+    drive(nav, 0.0, det_with_eor(6.0, resume=False), 400)
+    assert nav.status.behaviour == "row_switching"  # a headland: the row ends
+    nav = make(initial_turn="left")
+    x, _ = drive(nav, 0.0, det_with_eor(6.0, resume=True), 170)
+    assert nav.status.behaviour == "row_following" and x > 5.0  # rows beyond: a gap, driven on

@@ -33,7 +33,7 @@ from navigator.behaviour.row_switching import (
 )
 from navigator.control.row_following import RowFollower, RowFollowingConfig
 from navigator.geometry import CameraIntrinsics, CameraMount, image_line_from_row_pose, row_pose_from_image_line
-from navigator.perception.end_of_row import end_of_row
+from navigator.perception.end_of_row import end_of_row, rows_beyond
 from navigator.perception.orientation import OrientationConfig, turning_direction
 from navigator.perception.pipeline import Detection
 from navigator.perception.reentry import reentry_point
@@ -67,6 +67,8 @@ class FieldNavigationConfig:
     first_vote_share: float = 0.02  # first row: share of its frames that must name the turn (and the other side 4x fewer)
     reentry_gate: float = 0.4  # G: a row further than this share of d_r from the next row's line is not the next row
     gap_travel: float = 3.0  # m driven along the row line with no row in view (a gap) before the row counts as lost (first row)
+    beyond_min: float = 0.01  # first row: an EOR with at least this share of row pixels beyond it...
+    beyond_ratio: float = 0.3  # ...and this much of the density below it is a gap, not the row's end
     neighbour_range: tuple[float, float] = (0.3, 1.6)  # m: a parallel row this far beside the line in a gap is a neighbour
     row_gate: float = 0.12  # m: only a row this close to the row line being followed is that row (not a neighbour)
     row_heading_gate_deg: float = 12.0  # a row line turned further than this from the row's direction is not the row
@@ -318,6 +320,15 @@ class FieldNavigator:
         """The row spacing seen beside the rows followed so far (m), or None."""
         return None if self._spacing_hist is None else spacing_from_histogram(self._spacing_hist)
 
+    def _rows_resume(self, det: Detection | None, view: RowView) -> bool:
+        """Do rows go on beyond this frame's EOR line (a gap across several rows, not a headland)?"""
+        if det is None or det.mask is None or view.eor_y is None:
+            return False
+        mh = det.mask.shape[0]
+        above, below = rows_beyond(det.mask, (view.eor_y + 0.5) * mh / det.height - 0.5)
+        c = self.config
+        return above > c.beyond_min and above > c.beyond_ratio * below
+
     def _turn_around(self, det: Detection | None, frame: CameraFrame | None, view: RowView) -> str | None:
         """O_F's vote around the row being followed: the detection's own where TSM found this row,
         else computed afresh around the line found near it (O_F around a neighbour says nothing)."""
@@ -386,6 +397,8 @@ class FieldNavigator:
         # end of row: a vote over recent frames of where on the ground the row ends
         speed = None
         dist = self._eor_distance(view) if view is not None else None
+        if dist is not None and self.row_length is None and self._rows_resume(det, view):
+            dist = None  # the first row's length is not known to doubt it: the rows beyond say it is a gap
         if det is not None:
             self._eor.append(None if dist is None else along + dist)
         st.eor_distance = dist

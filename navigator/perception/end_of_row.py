@@ -85,3 +85,17 @@ def end_of_row(mask: np.ndarray, line: RowLine, cfg: EorConfig = EorConfig()) ->
         return EndOfRow(False, None, above, below)
     first = top_of_run + int(np.argmax(run_rows))
     return EndOfRow(True, float(first), above, below)
+
+
+def rows_beyond(mask: np.ndarray, eor_y: float, min_y: float = 0.18, band: float = 0.16) -> tuple[float, float]:
+    """Row-pixel density of the mask beyond an EOR line (image rows min_y*H to just above it)
+    and just below it (a band of ``band``*H), in the mask's pixels. Beyond a headland the mask is
+    empty; beyond a gap the rows resume, 1-2 m further on and still in view."""
+    m, scale = prepare_mask(mask)
+    H = m.shape[0]
+    rows = m >= 0.5 / scale
+    y = int(round(eor_y))
+    lo = int(min_y * H)
+    above = rows[lo : max(lo + 1, y - 2)]
+    below = rows[min(H - 1, y + 2) : min(H, y + 2 + max(1, int(band * H)))]
+    return float(above.mean()) if above.size else 0.0, float(below.mean()) if below.size else 0.0
