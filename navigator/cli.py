@@ -14,7 +14,7 @@ class UsageError(Exception):
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
-    from navigator.perception.training import TrainConfig, train
+    from navigator.perception.training import CheckpointError, TrainConfig, train
 
     data = [Path(d) for d in args.data] if args.data else []
     val = Path(args.val) if args.val else None
@@ -29,6 +29,17 @@ def _cmd_train(args: argparse.Namespace) -> int:
         raise UsageError("--verge-paste must be a share between 0 and 1")
     if not 0.0 <= args.weed_paste <= 1.0:
         raise UsageError("--weed-paste must be a share between 0 and 1")
+    if args.emphasis_factor <= 0:
+        raise UsageError("--emphasis-factor must be above 0")
+    if args.init and not Path(args.init).is_file():
+        raise UsageError(f"--init {args.init}: no such checkpoint (a rownet.pt)")
+    if args.emphasis:
+        from navigator.perception.frame_groups import FrameGroupError, load_frame_groups
+
+        try:
+            load_frame_groups(Path(args.emphasis))
+        except FrameGroupError as exc:
+            raise UsageError(f"--emphasis {exc}") from None
     if args.input_size < 64 or args.input_size % 32:  # the stem and four poolings halve it five times
         raise UsageError("--input-size must be a multiple of 32, at least 64")
     for d in data + ([val] if val else []):
@@ -49,8 +60,14 @@ def _cmd_train(args: argparse.Namespace) -> int:
         input_size=args.input_size,
         verge_paste=args.verge_paste,
         weed_paste=args.weed_paste,
+        init=Path(args.init) if args.init else None,
+        emphasis=Path(args.emphasis) if args.emphasis else None,
+        emphasis_factor=args.emphasis_factor,
     )
-    summary = train(cfg)
+    try:
+        summary = train(cfg)
+    except CheckpointError as exc:
+        raise UsageError(str(exc)) from None
     print(f"trained {summary['parameters']} parameters on {summary['train_frames']} frames in {summary['minutes']} min -> {cfg.out}")
     return 0
 
@@ -347,6 +364,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="share of samples given a field edge: real vegetation pasted beyond the outermost row")  # fmt: skip
     t.add_argument("--weed-paste", type=float, default=0.0,
                    help="share of samples given weeds: real vegetation clumps scattered between the rows")  # fmt: skip
+    t.add_argument("--init", metavar="FILE.pt", default=None,
+                   help="fine-tune this checkpoint (a rownet.pt of the same shape) instead of a random start")  # fmt: skip
+    t.add_argument("--emphasis", metavar="FILE.toml", default=None,
+                   help="frame groups of the first --data folder to draw more often; with --weed-paste, "
+                        "the weeds pasted are cut from between their rows (e.g. scripts/crdld_train_weeds.toml)")  # fmt: skip
+    t.add_argument("--emphasis-factor", type=float, default=3.0, help="how many times as often an emphasised frame is drawn")
     t.set_defaults(func=_cmd_train)
     return p
 

@@ -18,13 +18,13 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-import tomllib
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from navigator.evaluate.labels import central_labelled_row  # noqa: E402
 from navigator.evaluate.report import emit_report, new_report  # noqa: E402
 from navigator.paths import shared_dataset  # noqa: E402
+from navigator.perception.frame_groups import load_frame_groups  # noqa: E402
 from navigator.perception.imageio import list_images, read_image  # noqa: E402
 from navigator.perception.pipeline import PerceptionConfig, analyse_mask  # noqa: E402
 from navigator.perception.segment import RowSegmenter  # noqa: E402
@@ -35,15 +35,8 @@ CONDITIONS = Path(__file__).resolve().parent / "crdld_conditions.toml"
 
 
 def load_conditions(path: Path = CONDITIONS) -> dict[str, set[str]]:
-    """Condition name -> frame names (``N.jpg``), from inclusive ranges like ``"100-124"``."""
-    out = {}
-    for name, group in tomllib.loads(path.read_text()).items():
-        frames = set()
-        for r in group["frames"]:
-            a, _, b = str(r).partition("-")
-            frames.update(f"{i}.jpg" for i in range(int(a), int(b or a) + 1))
-        out[name] = frames
-    return out
+    """Condition name -> frame names (``N.jpg``)."""
+    return load_frame_groups(path)
 
 
 def agree(top, bottom, ref_top, ref_bottom, H=512) -> bool:

@@ -134,3 +134,67 @@ def test_weed_paste_scatters_vegetation_between_the_rows_and_leaves_the_label_al
 def test_train_rejects_a_weed_paste_share_outside_0_1(tiny_set, tmp_path, capsys):
     assert main(["train", "--data", str(tiny_set), "--weed-paste", "-0.1", "--out", str(tmp_path / "o")]) == 2
     assert "--weed-paste" in capsys.readouterr().err
+
+
+def test_draw_weights_keep_the_folder_share_and_emphasise_the_named_frames():
+    from navigator.perception.training import draw_weights
+
+    marked = np.array([True, True] + [False] * 6)
+    w = draw_weights(marked, 0.7, 4.0)
+    assert w.sum() == pytest.approx(0.7)
+    assert w[0] == pytest.approx(4 * w[5])
+    assert w[:2].sum() / w.sum() == pytest.approx(8 / 14)
+    assert np.allclose(draw_weights(np.zeros(5, bool), 0.3, 4.0), 0.06)
+
+
+def test_weed_patches_come_from_between_the_rows_never_from_a_row():
+    from navigator.perception.training import weed_patches
+
+    rgb, label = _synthetic_field()
+    rng = np.random.default_rng(0)
+    weedy = rgb.copy()
+    weedy[rng.random(label.shape) < 0.5] = (60, 150, 50)  # a weed carpet everywhere ...
+    weedy[label > 0] = (255, 0, 255)  # ... and rows of a colour no weed has
+    patches = weed_patches(weedy[None], label[None], size=16)
+    assert len(patches) > 20
+    assert not (patches == (255, 0, 255)).all(axis=-1).any()  # no patch holds a labelled row
+    bare = weed_patches(rgb[None], label[None], size=16)
+    assert len(bare) == 0  # bare soil has no weeds to cut
+
+
+def test_fine_tuning_starts_from_the_checkpoint(tiny_set, tmp_path):
+    a = _train(tmp_path / "a", tiny_set, 3)
+    args = ["train", "--data", str(tiny_set), "--val", str(tiny_set), "--epochs", "1", "--batch-size", "4", "--lr", "1e-9"]
+    assert main(args + ["--init", str(tmp_path / "a" / "rownet.pt"), "--out", str(tmp_path / "b")]) == 0
+    b = torch.load(tmp_path / "b" / "rownet.pt", weights_only=True)["state_dict"]
+    for k in a:
+        if a[k].is_floating_point() and "running" not in k:
+            assert torch.allclose(a[k], b[k], atol=1e-5), k  # a vanishing learning rate leaves it where it started
+    fresh = _train(tmp_path / "c", tiny_set, 4)
+    assert any(not torch.allclose(a[k].float(), fresh[k].float(), atol=1e-3) for k in a)
+
+
+def test_fine_tuning_refuses_a_checkpoint_of_another_shape(tiny_set, tmp_path, capsys):
+    _train(tmp_path / "a", tiny_set, 3)  # a full-resolution head
+    args = ["train", "--data", str(tiny_set), "--epochs", "1", "--half-res-head", "--init", str(tmp_path / "a" / "rownet.pt")]
+    assert main(args + ["--out", str(tmp_path / "b")]) == 2
+    assert "another shape" in capsys.readouterr().err
+    assert main(["train", "--data", str(tiny_set), "--init", str(tmp_path / "nope.pt"), "--out", str(tmp_path / "b")]) == 2
+    assert "no such checkpoint" in capsys.readouterr().err
+
+
+def test_emphasis_draws_named_frames_and_cuts_weeds_from_them(tiny_set, tmp_path, capsys):
+    groups = tmp_path / "weeds.toml"
+    groups.write_text('[dense_weeds]\nframes = ["0-2"]\n')
+    args = ["train", "--data", str(tiny_set), "--val", str(tiny_set), "--epochs", "1", "--batch-size", "4"]
+    args += ["--emphasis", str(groups), "--emphasis-factor", "5", "--weed-paste", "0.5", "--out", str(tmp_path / "o")]
+    assert main(args) == 0
+    err = capsys.readouterr().err
+    assert "3 frames of" in err and "drawn 5x as often" in err and "weed patches" in err
+    for bad, why in (('[x]\nframes = ["a-b"]\n', "not N or A-B"), ("[x\n", "not valid TOML"), ("[x]\nabout = 1\n", "needs frames")):
+        groups.write_text(bad)
+        assert main(args) == 2
+        assert why in capsys.readouterr().err
+    groups.write_text('[dense_weeds]\nframes = ["0-2"]\n')
+    assert main(args[:-2] + ["--emphasis-factor", "0", "--out", str(tmp_path / "o")]) == 2
+    assert "--emphasis-factor must be above 0" in capsys.readouterr().err

@@ -17,9 +17,14 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from navigator.perception.frame_groups import load_frame_groups
 from navigator.perception.imageio import list_images, read_image
 
 INPUT_SIZE = 256
+
+
+class CheckpointError(ValueError):
+    """A --init checkpoint that does not fit the network to train; the message says why."""
 
 
 @dataclass
@@ -39,10 +44,16 @@ class TrainConfig:
     extra_weight: list[float] = field(default_factory=list)
     verge_paste: float = 0.0  # share of samples given a pasted field edge (a verge) on one side
     weed_paste: float = 0.0  # share of samples given weeds scattered between the rows
+    init: Path | None = None  # a rownet.pt to start from (fine-tuning) instead of a random initialisation
+    emphasis: Path | None = None  # frame groups (TOML) of the first folder drawn more often; their weeds are pasted
+    emphasis_factor: float = 3.0  # how many times as often an emphasised frame is drawn
 
 
-def load_split(folder: Path, limit: int | None = None, size: int = INPUT_SIZE) -> tuple[np.ndarray, np.ndarray]:
-    """Images (N,S,S,3) uint8 RGB and skeleton labels (N,S,S) uint8 {0,255} at the network input size S."""
+def load_split(
+    folder: Path, limit: int | None = None, size: int = INPUT_SIZE, names_out: list[str] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Images (N,S,S,3) uint8 RGB and skeleton labels (N,S,S) uint8 {0,255} at the network input
+    size S; the file names of the frames loaded are appended to ``names_out`` when given."""
     names = list_images(folder / "image")
     if limit:
         names = names[:limit]
@@ -61,6 +72,8 @@ def load_split(folder: Path, limit: int | None = None, size: int = INPUT_SIZE) -
         images.append(cv2.resize(rgb, (size, size), interpolation=cv2.INTER_AREA))
         lab = cv2.resize(lab, (size, size), interpolation=cv2.INTER_LINEAR)
         labels.append(np.where(lab >= 128, 255, 0).astype(np.uint8))
+        if names_out is not None:
+            names_out.append(path.name)
     return np.stack(images), np.stack(labels)
 
 
@@ -73,27 +86,51 @@ def label_to_target(label: np.ndarray, full_res: bool = False) -> np.ndarray:
     return (small >= 64).astype(np.float32)
 
 
-def vegetation_patches(images: np.ndarray, size: int = 32, min_share: float = 0.55, limit: int = 3000, seed: int = 0) -> np.ndarray:
-    """Square patches of dense vegetation cut from the training frames (K, size, size, 3): the
-    material a pasted verge is made of (real leaves and weeds, not a flat green)."""
+def _vegetation_windows(
+    images: np.ndarray, size: int, min_share: float, limit: int, seed: int, allowed: list[np.ndarray] | None = None
+) -> np.ndarray:
+    """Square windows (K, size, size, 3), on a half-window grid, of at least ``min_share``
+    vegetation pixels, whose centres ``allowed`` (one bool map per image, when given) permits;
+    at most ``limit`` of them, drawn at random."""
     from navigator.perception.orientation import vegetation
 
     rng = np.random.default_rng(seed)
     out = []
-    step = size // 2
-    for img in images:
+    half = size // 2
+    for n, img in enumerate(images):
         veg = vegetation(img, 0.06).astype(np.float32)
         share = cv2.boxFilter(veg, -1, (size, size), normalize=True)  # vegetation share of the window centred there
-        for cy in range(size // 2, img.shape[0] - size // 2 + 1, step):
-            for cx in range(size // 2, img.shape[1] - size // 2 + 1, step):
-                if share[cy, cx] >= min_share:
-                    out.append(img[cy - size // 2 : cy + size // 2, cx - size // 2 : cx + size // 2])
+        ys, xs = np.mgrid[half : img.shape[0] - half + 1 : half, half : img.shape[1] - half + 1 : half]
+        ok = share[ys, xs] >= min_share
+        if allowed is not None:
+            ok &= allowed[n][ys, xs]
+        out.extend(img[y - half : y + half, x - half : x + half] for y, x in zip(ys[ok], xs[ok]))
     if not out:
         return np.zeros((0, size, size, 3), np.uint8)
     patches = np.stack(out)
     if len(patches) > limit:
         patches = patches[rng.choice(len(patches), limit, replace=False)]
     return patches
+
+
+def vegetation_patches(images: np.ndarray, size: int = 32, min_share: float = 0.55, limit: int = 3000, seed: int = 0) -> np.ndarray:
+    """Square patches of dense vegetation cut from the training frames (K, size, size, 3): the
+    material a pasted verge is made of (real leaves and weeds, not a flat green)."""
+    return _vegetation_windows(images, size, min_share, limit, seed)
+
+
+def weed_patches(
+    images: np.ndarray, labels: np.ndarray, size: int = 24, min_share: float = 0.2, limit: int = 3000, seed: int = 0
+) -> np.ndarray:
+    """Square patches of the vegetation *between* the labelled rows (K, size, size, 3): real weeds,
+    cut from frames with a weed carpet (the crop's own leaves are kept out by a margin around each
+    labelled row that widens towards the camera, as the plants do)."""
+    allowed = []
+    for lab in labels:
+        s = lab.shape[0]
+        dist = cv2.distanceTransform((lab < 128).astype(np.uint8), cv2.DIST_L2, 3)
+        allowed.append(dist > size // 2 + 4.0 + 14.0 * np.arange(s, dtype=np.float32)[:, None] / s)
+    return _vegetation_windows(images, size, min_share, limit, seed, allowed)
 
 
 def _stamp(canvas: np.ndarray, patch: np.ndarray, soft: np.ndarray, cy: int, cx: int, f: float, angle: float) -> None:
@@ -251,6 +288,13 @@ def augment(rgb: np.ndarray, label: np.ndarray, rng: np.random.Generator) -> tup
     return np.clip(img, 0, 255).astype(np.uint8), label
 
 
+def draw_weights(emphasised: np.ndarray, share: float, factor: float) -> np.ndarray:
+    """Per-frame draw weights of one folder: the folder gets ``share`` of all draws, and within
+    it an emphasised frame is drawn ``factor`` times as often as the others."""
+    per_frame = np.where(emphasised, factor, 1.0)
+    return share * per_frame / max(1e-12, per_frame.sum())
+
+
 def _batches(n: int, draws: int, batch: int, rng: np.random.Generator, weights: np.ndarray) -> list[np.ndarray]:
     """One epoch: ``draws`` samples of the n frames, drawn with the folders' shares."""
     order = rng.choice(n, size=draws, replace=True, p=weights / weights.sum())
@@ -272,22 +316,46 @@ def train(cfg: TrainConfig) -> dict:
 
     t_start = time.time()
     parts, weights = [], []
+    emphasised = np.zeros(0, bool)
     for i, folder in enumerate(cfg.data):
-        x, y = load_split(folder, cfg.limit, cfg.input_size)
+        names: list[str] = []
+        x, y = load_split(folder, cfg.limit, cfg.input_size, names)
         w = cfg.extra_weight[i] if i < len(cfg.extra_weight) else 1.0
         parts.append((x, y))
-        weights.append(np.full(len(x), w / max(1, len(x)), dtype=np.float64))  # w = the folder's share of draws
+        marked = np.zeros(len(x), bool)
+        if i == 0 and cfg.emphasis is not None:
+            group = set().union(*load_frame_groups(cfg.emphasis).values())
+            marked = emphasised = np.array([n in group for n in names], bool)
+            print(f"{int(marked.sum())} frames of {folder} drawn {cfg.emphasis_factor:g}x as often", file=sys.stderr)
+        weights.append(draw_weights(marked, w, cfg.emphasis_factor))
         print(f"loaded {len(x)} frames from {folder} (sampling weight {w})", file=sys.stderr)
     images = np.concatenate([p[0] for p in parts])
     labels = np.concatenate([p[1] for p in parts])
     sample_w = np.concatenate(weights)
     val = load_split(cfg.val, cfg.limit, cfg.input_size) if cfg.val else None
     patches = vegetation_patches(parts[0][0], seed=cfg.seed) if cfg.verge_paste > 0 or cfg.weed_paste > 0 else None
+    weeds = patches
+    if cfg.weed_paste > 0 and emphasised.any():
+        weeds = weed_patches(parts[0][0][emphasised], parts[0][1][emphasised], seed=cfg.seed)
     if patches is not None:
         print(f"verge paste on {cfg.verge_paste:.0%}, weed paste on {cfg.weed_paste:.0%} of samples, "
-              f"{len(patches)} vegetation patches", file=sys.stderr)  # fmt: skip
+              f"{len(patches)} vegetation patches, {len(weeds)} weed patches", file=sys.stderr)  # fmt: skip
 
     model = RowUNet(cfg.widths, full_res=cfg.full_res)
+    if cfg.init is not None:
+        checkpoint = torch.load(cfg.init, map_location="cpu")
+        # checkpoints before 2026-12-14 (the shipped one) name only the widths
+        shape = (list(checkpoint["widths"]), checkpoint.get("full_res", cfg.full_res), checkpoint.get("input_size", cfg.input_size))
+        if shape != (list(cfg.widths), cfg.full_res, cfg.input_size):
+            raise CheckpointError(
+                f"{cfg.init}: a network of another shape (widths {shape[0]}, full-resolution head {shape[1]}, "
+                f"input {shape[2]} px); train it with the same --half-res-head and --input-size"
+            )
+        try:
+            model.load_state_dict(checkpoint["state_dict"])
+        except RuntimeError:
+            raise CheckpointError(f"{cfg.init}: its weights do not fit this network (another --half-res-head?)") from None
+        print(f"starting from {cfg.init}", file=sys.stderr)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=1e-4)
     draws = len(parts[0][0])  # an epoch is as many draws as the first folder has frames
     steps_per_epoch = draws // cfg.batch_size
@@ -321,7 +389,7 @@ def train(cfg: TrainConfig) -> dict:
                 if patches is not None and rng.random() < cfg.verge_paste:
                     img, lab = paste_verge(img, lab, patches, rng)
                 if patches is not None and cfg.weed_paste > 0 and rng.random() < cfg.weed_paste:
-                    img, lab = paste_weeds(img, lab, patches, rng)
+                    img, lab = paste_weeds(img, lab, weeds, rng)
                 a, b = augment(img, lab, rng)
                 xs.append(a)
                 ts.append(label_to_target(b, cfg.full_res))
