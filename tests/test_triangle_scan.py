@@ -127,10 +127,36 @@ def test_only_the_narrow_paper_triangle_rejects_a_slanted_neighbour_through_the_
     cv2.line(m, (256, 0), (256, 511), 255, 6)  # the central row
     # a slanted row crossing it in the anchor band (y = 51), 200 px off at the bottom: longer, so its line sum is larger
     cv2.line(m, (234, 0), (456, 511), 255, 8)
-    wide = triangle_scan(m, TsmConfig(vertical_prior=0.0, anchor_candidates=1))  # bottom points a full width either side
+    wide = triangle_scan(m, TsmConfig(vertical_prior=0.0, centre_prior=0.0, anchor_candidates=1))  # P a full width either side
     assert abs(wide.bottom_x - 456) < 10
     paper = triangle_scan(m, TsmConfig.paper())  # P only within A -/+ 100 px
     assert abs(paper.bottom_x - 256) <= 4
+
+
+def _sparse_row_beside_a_strong_neighbour() -> np.ndarray:
+    """The row under the camera sparse (40 px of plants every 120 px) and ending at the bottom
+    centre, its neighbour solid and slanted, both from near the vanishing point (like the real
+    field-edge frame 135, where the network marks the edge row only in pieces)."""
+    m = np.zeros((512, 512), np.uint8)
+    for y in range(0, 512, 120):
+        cv2.line(m, (int(268 + (256 - 268) * y / 511), y), (int(268 + (256 - 268) * (y + 40) / 511), y + 40), 255, 6)
+    cv2.line(m, (262, 0), (60, 511), 255, 8)
+    return m
+
+
+def test_the_centre_prior_prefers_the_row_ending_under_the_camera():
+    m = _sparse_row_beside_a_strong_neighbour()
+    without = triangle_scan(m, TsmConfig(centre_prior=0.0))
+    assert abs(without.bottom_x - 60) < 6  # the denser slanted neighbour wins on its line sum
+    ln = triangle_scan(m)
+    assert ln.found and abs(ln.bottom_x - 256) < 6 and abs(ln.top_x - 268) < 6
+
+
+def test_the_centre_prior_still_follows_a_row_off_centre_when_it_is_the_only_one():
+    m = np.zeros((512, 512), np.uint8)
+    cv2.line(m, (300, 0), (420, 511), 255, 6)  # the robot 160 px beside its row, turned towards it
+    ln = triangle_scan(m)
+    assert ln.found and abs(ln.bottom_x - 420) < 3 and abs(ln.top_x - 300) < 3
 
 
 def test_paper_profile_falls_back_to_the_published_anchor_and_clamps_the_base():
