@@ -14,7 +14,7 @@ class UsageError(Exception):
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
-    from navigator.perception.training import CheckpointError, TrainConfig, train
+    from navigator.perception.training import TrainConfig, TrainInputError, train
 
     data = [Path(d) for d in args.data] if args.data else []
     val = Path(args.val) if args.val else None
@@ -66,7 +66,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     )
     try:
         summary = train(cfg)
-    except CheckpointError as exc:
+    except TrainInputError as exc:
         raise UsageError(str(exc)) from None
     print(f"trained {summary['parameters']} parameters on {summary['train_frames']} frames in {summary['minutes']} min -> {cfg.out}")
     return 0

@@ -34,11 +34,6 @@ PROFILES = ("rownav", "paper")
 CONDITIONS = Path(__file__).resolve().parent / "crdld_conditions.toml"
 
 
-def load_conditions(path: Path = CONDITIONS) -> dict[str, set[str]]:
-    """Condition name -> frame names (``N.jpg``)."""
-    return load_frame_groups(path)
-
-
 def agree(top, bottom, ref_top, ref_bottom, H=512) -> bool:
     da = abs(math.degrees(math.atan2(bottom - top, H)) - math.degrees(math.atan2(ref_bottom - ref_top, H)))
     return da <= 5 and abs(bottom - ref_bottom) <= 25
@@ -88,7 +83,7 @@ def main() -> int:
         nets.append((seg(rgb).prob, rgb.shape[1], rgb.shape[0], rgb))
         gts.append((gt.top_x * s, gt.bottom_x * s, gt.angle_deg))
         names.append(p.name)
-    conditions = load_conditions()
+    conditions = load_frame_groups(CONDITIONS)
     for prof in PROFILES:
         cfg = TsmConfig.profile(prof)
         res = {}

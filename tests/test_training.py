@@ -181,6 +181,9 @@ def test_fine_tuning_refuses_a_checkpoint_of_another_shape(tiny_set, tmp_path, c
     assert "another shape" in capsys.readouterr().err
     assert main(["train", "--data", str(tiny_set), "--init", str(tmp_path / "nope.pt"), "--out", str(tmp_path / "b")]) == 2
     assert "no such checkpoint" in capsys.readouterr().err
+    (tmp_path / "photo.pt").write_bytes(b"\xff\xd8 not a checkpoint")
+    assert main(["train", "--data", str(tiny_set), "--init", str(tmp_path / "photo.pt"), "--out", str(tmp_path / "b")]) == 2
+    assert "not a rownet.pt checkpoint" in capsys.readouterr().err
 
 
 def test_emphasis_draws_named_frames_and_cuts_weeds_from_them(tiny_set, tmp_path, capsys):
@@ -195,6 +198,9 @@ def test_emphasis_draws_named_frames_and_cuts_weeds_from_them(tiny_set, tmp_path
         groups.write_text(bad)
         assert main(args) == 2
         assert why in capsys.readouterr().err
+    groups.write_text('[dense_weeds]\nframes = ["9000-9010"]\n')
+    assert main(args) == 2
+    assert "names none of the frames" in capsys.readouterr().err
     groups.write_text('[dense_weeds]\nframes = ["0-2"]\n')
     assert main(args[:-2] + ["--emphasis-factor", "0", "--out", str(tmp_path / "o")]) == 2
     assert "--emphasis-factor must be above 0" in capsys.readouterr().err

@@ -23,8 +23,9 @@ from navigator.perception.imageio import list_images, read_image
 INPUT_SIZE = 256
 
 
-class CheckpointError(ValueError):
-    """A --init checkpoint that does not fit the network to train; the message says why."""
+class TrainInputError(ValueError):
+    """A training input that cannot be used (a --init file that is not a checkpoint of this
+    network, --emphasis groups that name no frame); the message says why."""
 
 
 @dataclass
@@ -326,6 +327,8 @@ def train(cfg: TrainConfig) -> dict:
         if i == 0 and cfg.emphasis is not None:
             group = set().union(*load_frame_groups(cfg.emphasis).values())
             marked = emphasised = np.array([n in group for n in names], bool)
+            if not marked.any():
+                raise TrainInputError(f"{cfg.emphasis}: names none of the frames of {folder}")
             print(f"{int(marked.sum())} frames of {folder} drawn {cfg.emphasis_factor:g}x as often", file=sys.stderr)
         weights.append(draw_weights(marked, w, cfg.emphasis_factor))
         print(f"loaded {len(x)} frames from {folder} (sampling weight {w})", file=sys.stderr)
@@ -343,18 +346,23 @@ def train(cfg: TrainConfig) -> dict:
 
     model = RowUNet(cfg.widths, full_res=cfg.full_res)
     if cfg.init is not None:
-        checkpoint = torch.load(cfg.init, map_location="cpu")
+        try:
+            checkpoint = torch.load(cfg.init, map_location="cpu")
+        except Exception:  # torch raises many kinds for a file that is not a checkpoint
+            checkpoint = None
+        if not isinstance(checkpoint, dict) or not {"widths", "state_dict"} <= checkpoint.keys():
+            raise TrainInputError(f"{cfg.init}: not a rownet.pt checkpoint")
         # checkpoints before 2026-12-14 (the shipped one) name only the widths
         shape = (list(checkpoint["widths"]), checkpoint.get("full_res", cfg.full_res), checkpoint.get("input_size", cfg.input_size))
         if shape != (list(cfg.widths), cfg.full_res, cfg.input_size):
-            raise CheckpointError(
+            raise TrainInputError(
                 f"{cfg.init}: a network of another shape (widths {shape[0]}, full-resolution head {shape[1]}, "
                 f"input {shape[2]} px); train it with the same --half-res-head and --input-size"
             )
         try:
             model.load_state_dict(checkpoint["state_dict"])
         except RuntimeError:
-            raise CheckpointError(f"{cfg.init}: its weights do not fit this network (another --half-res-head?)") from None
+            raise TrainInputError(f"{cfg.init}: its weights do not fit this network (another --half-res-head?)") from None
         print(f"starting from {cfg.init}", file=sys.stderr)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=1e-4)
     draws = len(parts[0][0])  # an epoch is as many draws as the first folder has frames

@@ -252,10 +252,10 @@ def triangle_scan(mask: np.ndarray, cfg: TsmConfig = TsmConfig()) -> RowLine:
     ends = np.stack([(axs[:, None] + span[None, :]).ravel(), np.full(axs.size * span.size, ch - 1, np.float32)], axis=1)
     sums = line_sums(c, starts, ends, samples=min(cfg.coarse_samples, int(ch - cay)), scale=scale).reshape(len(axs), len(span))
     # lines full enough to be reported as a row: the centre prior chooses among them, never makes one
-    rows = sums >= cfg.min_line_fill * np.hypot(span, ch - 1 - cay)[None, :]
+    rows = sums >= cfg.min_line_fill * np.hypot(span, ch - 1 - cay)[None, :] if cfg.centre_prior > 0 else None
     if cfg.vertical_prior > 0:
         sums = sums * np.exp(-0.5 * (span / (cfg.vertical_prior * cw)) ** 2)[None, :]
-    if cfg.centre_prior > 0 and rows.any():  # the camera looks along its own row: prefer the row ending under it
+    if rows is not None and rows.any():  # the camera looks along its own row: prefer the row ending under it
         bottoms = axs[:, None] + span[None, :]
         sums = np.where(rows, sums * np.exp(-0.5 * ((bottoms - (cw - 1) / 2) / (cfg.centre_prior * cw)) ** 2), 0.0)
     k, i = np.unravel_index(int(np.argmax(sums)), sums.shape)
