@@ -134,22 +134,35 @@ def test_only_the_narrow_paper_triangle_rejects_a_slanted_neighbour_through_the_
 
 
 def _sparse_row_beside_a_strong_neighbour() -> np.ndarray:
-    """The row under the camera sparse (40 px of plants every 120 px) and ending at the bottom
+    """The row under the camera sparse (50 px of plants every 100 px) and ending at the bottom
     centre, its neighbour solid and slanted, both from near the vanishing point (like the real
-    field-edge frame 135, where the network marks the edge row only in pieces)."""
+    field-edge frame 138, where the network marks the edge row only in part)."""
     m = np.zeros((512, 512), np.uint8)
-    for y in range(0, 512, 120):
-        cv2.line(m, (int(268 + (256 - 268) * y / 511), y), (int(268 + (256 - 268) * (y + 40) / 511), y + 40), 255, 6)
-    cv2.line(m, (262, 0), (60, 511), 255, 8)
+    for y in range(0, 512, 100):
+        cv2.line(m, (int(268 + (256 - 268) * y / 511), y), (int(268 + (256 - 268) * (y + 50) / 511), y + 50), 255, 6)
+    cv2.line(m, (262, 0), (100, 511), 255, 8)
     return m
 
 
 def test_the_centre_prior_prefers_the_row_ending_under_the_camera():
     m = _sparse_row_beside_a_strong_neighbour()
     without = triangle_scan(m, TsmConfig(centre_prior=0.0))
-    assert abs(without.bottom_x - 60) < 6  # the denser slanted neighbour wins on its line sum
+    assert abs(without.bottom_x - 100) < 6  # the denser slanted neighbour wins on its line sum
     ln = triangle_scan(m)
     assert ln.found and abs(ln.bottom_x - 256) < 6 and abs(ln.top_x - 268) < 6
+
+
+def test_the_centre_prior_does_not_join_two_rows_into_one():
+    """Entering a row: the own row's first plants lie near the camera, the anchor band finds a
+    neighbour where the rows begin. A line from that anchor to the bottom centre crosses both
+    (partly full): the prior must not pick it over the neighbour itself."""
+    m = np.zeros((512, 512), np.uint8)
+    cv2.line(m, (200, 100), (40, 511), 255, 20)  # the neighbour, from where the rows begin
+    cv2.line(m, (250, 260), (256, 511), 255, 20)  # the own row, its first plants near the camera
+    joined = triangle_scan(m, TsmConfig(centre_prior_fill=0.0))
+    assert abs(joined.bottom_x - 267) < 6 and joined.fill < 0.4  # what an ungated prior picks
+    ln = triangle_scan(m)
+    assert ln.found and ln.fill > 0.9 and abs(ln.bottom_x - 47) < 6  # the neighbour, which the row gates then refuse
 
 
 def test_the_centre_prior_still_follows_a_row_off_centre_when_it_is_the_only_one():

@@ -38,7 +38,8 @@ class TsmConfig:
     refine_reach: float = 2.0  # how far (line widths) the refinement looks either side
     refine_passes: int = 1  # alternate refinements of A (with P_r fixed) and P_r after the scan
     vertical_prior: float = 0.25  # sigma (fraction of W) of a Gaussian preference for P below A (0 = off)
-    centre_prior: float = 0.3  # sigma (fraction of W) of a Gaussian preference for P near the bottom centre, among rows (0 = off)
+    centre_prior: float = 0.3  # sigma (fraction of W) of a Gaussian preference for P near the bottom centre, among rows (0 = off) ...
+    centre_prior_fill: float = 0.5  # ... those lines at least this full relative to the line chosen without it
     method: str = "rownav"  # "rownav" (this project's scan) or "paper" (the published script; see PAPER_TSM)
 
     @classmethod
@@ -251,11 +252,14 @@ def triangle_scan(mask: np.ndarray, cfg: TsmConfig = TsmConfig()) -> RowLine:
     starts = np.repeat(np.stack([axs, np.full_like(axs, cay)], axis=1), len(span), axis=0)
     ends = np.stack([(axs[:, None] + span[None, :]).ravel(), np.full(axs.size * span.size, ch - 1, np.float32)], axis=1)
     sums = line_sums(c, starts, ends, samples=min(cfg.coarse_samples, int(ch - cay)), scale=scale).reshape(len(axs), len(span))
-    # lines full enough to be reported as a row: the centre prior chooses among them, never makes one
-    rows = sums >= cfg.min_line_fill * np.hypot(span, ch - 1 - cay)[None, :] if cfg.centre_prior > 0 else None
+    fill = sums / np.hypot(span, ch - 1 - cay)[None, :] if cfg.centre_prior > 0 else None
     if cfg.vertical_prior > 0:
         sums = sums * np.exp(-0.5 * (span / (cfg.vertical_prior * cw)) ** 2)[None, :]
-    if rows is not None and rows.any():  # the camera looks along its own row: prefer the row ending under it
+    if fill is not None:
+        # the camera looks along its own row: of the lines about as full as the one the vertical
+        # prior chose (a row, not pieces of two joined up), prefer the one ending under the camera
+        best = fill.flat[int(np.argmax(sums))]
+        rows = fill >= max(cfg.min_line_fill, cfg.centre_prior_fill * best)
         bottoms = axs[:, None] + span[None, :]
         sums = np.where(rows, sums * np.exp(-0.5 * ((bottoms - (cw - 1) / 2) / (cfg.centre_prior * cw)) ** 2), 0.0)
     k, i = np.unravel_index(int(np.argmax(sums)), sums.shape)
