@@ -281,6 +281,47 @@ def test_a_new_row_slanted_against_the_last_rows_direction_is_not_taken():
     assert abs(h) < 1e-9
 
 
+def _in_g_reenter(nav: FieldNavigator, d_r: float = 0.6) -> Pose2D:
+    """Drive the first row to its end and jump the switch to G: the robot in the headland on
+    the next row's line (d_r to the left), facing back into the field."""
+    from navigator.behaviour.row_switching import RowSwitchState
+
+    drive(nav, 0.0, eor_at(6.0), 400)
+    sw = nav.switcher
+    assert sw is not None and sw.plan.side == "left"
+    sw.d_r = d_r
+    along = sw.eor_along + 0.6
+    h = sw.plan.row_heading
+    pose = Pose2D(
+        sw.plan.origin[0] + along * math.cos(h) - d_r * math.sin(h),
+        sw.plan.origin[1] + along * math.sin(h) + d_r * math.cos(h),
+        h + math.pi,
+    )
+    sw._enter(RowSwitchState.G_REENTER, pose)
+    nav.follower.reset()
+    return pose
+
+
+def test_re_entry_does_not_steer_on_a_line_slanted_across_the_rows():
+    """Seen from the headland, a row whose first plants are missing can be joined by TSM to a
+    neighbour (a line from the neighbour's far end to the row's first plants): it passes near
+    the next row's line but runs across the rows, and must not pull the robot round."""
+    nav = make(initial_turn="left")
+    pose = _in_g_reenter(nav)
+    events: list[str] = []
+    slanted = line_for_row(0.0, angle=math.radians(10.0))
+    for i in range(5):
+        out = nav.step(DT, pose, frame(500 + i), detection(top_x=slanted[0], bottom_x=slanted[1], eor_y=None))
+        events += out.events
+        assert nav.status.view is None
+        assert abs(out.cmd.angular) < 0.05
+    assert any("deg off the next row" in e for e in events)
+    # the next row itself, parallel to the last, is taken
+    row = line_for_row(0.03)
+    nav.step(DT, pose, frame(600), detection(top_x=row[0], bottom_x=row[1], eor_y=None))
+    assert nav.status.view is not None and nav.status.fsm_state == "G"
+
+
 def test_a_frame_without_the_row_steers_along_the_row_line_not_on_the_last_command():
     """A stale command held through a missed frame can swing the robot tens of degrees: with a
     row line known, a frame without the row steers along that line."""
