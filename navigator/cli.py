@@ -199,6 +199,8 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         v = getattr(args, name)
         if v is not None and not (1 <= v <= 65535):
             raise UsageError(f"--{name.replace('_', '-')} must be a port number (1-65535)")
+    if args.rows is not None and args.rows < 1:
+        raise UsageError("--rows must be at least 1")
     data = Path(args.data)
     if data.exists() and not data.is_dir():
         raise UsageError(f"--data {data} exists and is not a folder")
@@ -217,6 +219,8 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         data=data,
         field=args.field,
         seed=args.seed,
+        direction=args.direction,
+        rows=args.rows,
         host=args.host,
         port=args.port,
         viser_port=None if args.no_viser else args.viser_port,
@@ -336,6 +340,8 @@ def build_parser() -> argparse.ArgumentParser:
     sv.add_argument("--robot", default="sim", choices=["sim"], help="robot to drive (default: sim)")
     sv.add_argument("--field", default="paper-sugar-beet", help="preset name or FieldConfig TOML (default: paper-sugar-beet)")
     sv.add_argument("--seed", type=int, default=0, help="field seed (default 0)")
+    sv.add_argument("--direction", choices=["left", "right"], default=None, help="initial turn (default: from O_F)")
+    sv.add_argument("--rows", type=int, default=None, help="rows to cover (default: the last row is found by O_F)")
     sv.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)")
     sv.add_argument("--port", type=int, default=8000, help="dashboard and API port (default 8000)")
     sv.add_argument("--token", default=None, help="control token (default: $ROWNAV_TOKEN, else a random one, printed once)")

@@ -35,6 +35,8 @@ class ServeSettings:
     data: Path = Path("runs")
     field: str = "paper-sugar-beet"
     seed: int = 0
+    direction: str | None = None  # initial turn (None: from O_F)
+    rows: int | None = None  # rows to cover (None: the last row is found by O_F)
     host: str = "127.0.0.1"
     port: int = 8000
     viser_port: int | None = 8081
@@ -116,6 +118,8 @@ def create_app(settings: ServeSettings, supervisor: Supervisor | None = None, sc
         NavProcConfig(
             field=settings.field,
             seed=settings.seed,
+            direction=settings.direction,
+            rows=settings.rows,
             data=str(store.root),
             camera=settings.camera,
             fps=settings.fps,

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from navigator.behaviour.field import FieldNavigationConfig, FieldNavigator, RowPrior
@@ -134,6 +135,32 @@ def test_o_f_marks_the_last_row_when_the_edge_is_on_the_turn_side():
     # O_F says "turn left" in every frame: rows only to the left, the field edge on the right
     drive(nav, 0.0, eor_at(6.0, turn="left"), 400)
     assert nav.switcher is not None and nav.switcher.plan.side == "right" and nav.switcher.plan.finish
+
+
+def _histogram(masses: dict[float, float]) -> np.ndarray:
+    """A lateral histogram (left positive) with the given row-pixel mass at each lateral (m)."""
+    from navigator.perception.spacing import BIN_M, EXTENT_M
+
+    hist = np.zeros(int(round(2 * EXTENT_M / BIN_M)))
+    for lateral, mass in masses.items():
+        hist[int((lateral + EXTENT_M) / BIN_M)] += mass
+    return hist
+
+
+@pytest.mark.parametrize(("right_neighbour", "warned"), [(0.0, False), (2.0, False), (40.0, True)])
+def test_the_last_row_says_why_and_warns_of_a_row_seen_beyond_it(right_neighbour, warned):
+    """O_F sees the field edge wherever the outermost row has lost its plants: the operator is told
+    what made the row the last, and warned when a row was seen on the edge side over part of it
+    (the row stays the last: a real verge's boundary can look the same)."""
+    nav = make(initial_turn="left")
+    nav.status.row_index = 1  # the next turn is to the right; O_F says the field ends on the right
+    hist = _histogram({0.0: 200.0, 0.6: 100.0, -0.6: right_neighbour})
+    nav._row_hist, nav._spacing_hist = hist, hist.copy()
+    events: list[str] = []
+    drive(nav, 0.0, eor_at(6.0, turn="left"), 400, events)
+    assert nav.switcher is not None and nav.switcher.plan.side == "right" and nav.switcher.plan.finish
+    assert any(e.startswith("row 2 is the last: O_F saw the field edge on the right on ") for e in events)
+    assert any(e.startswith("warning: a row 0.6") and "to the right" in e for e in events) is warned
 
 
 def test_a_middle_row_is_not_the_last():

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from navigator.geometry import image_line_from_row_pose, row_pose_from_image_line
-from navigator.perception.spacing import lateral_histogram, spacing_from_histogram
+from navigator.perception.spacing import lateral_histogram, neighbour_masses, spacing_from_histogram
 from navigator.perception.triangle_scan import RowLine
 from tests.navsynth import MOUNT, H, K, W, line_for_row
 
@@ -71,3 +71,15 @@ def test_no_spacing_without_a_row_beside_the_central_one():
     assert hist.sum() > 0 and spacing_from_histogram(hist) is None
     assert lateral_histogram(m, K, MOUNT, RowLine(False, width=W, height=H)) is None
     assert spacing_from_histogram(np.zeros(200)) is None
+
+
+def test_neighbour_masses_tell_a_row_with_gaps_from_a_field_edge():
+    top, bottom = image_line_from_row_pose(K, MOUNT, 0.0, 0.0)
+    line = RowLine(True, top, bottom, top, 0.0, W, H, 0.0, 1.0, 0)
+    rows = rows_mask(0.6, range(0, 4))  # rows 0.6 m apart to the robot's left, none to its right
+    left, right = neighbour_masses(lateral_histogram(rows, K, MOUNT, line), 0.6)
+    assert left > 0 and right == 0
+    beside = rows_mask(0.6, range(-1, 0))  # a row on the right...
+    beside[: int(0.75 * H)] = 0  # ...seen only near the robot (its plants missing further on)
+    left, right = neighbour_masses(lateral_histogram(rows | beside, K, MOUNT, line), 0.6)
+    assert 0 < right < left

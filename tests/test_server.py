@@ -234,6 +234,17 @@ def test_serve_rejects_bad_arguments(tmp_path, capsys):
     f.write_text("x")
     assert main(["serve", "--data", str(f)]) == 2
     assert "not a folder" in capsys.readouterr().err
+    assert main(["serve", "--rows", "0"]) == 2
+    assert "--rows must be at least 1" in capsys.readouterr().err
+
+
+def test_serve_passes_the_row_count_and_direction_to_the_navigator(tmp_path):
+    """An operator who knows the field (e.g. after a last-row warning) gives its rows and first turn."""
+    from server.app import ServeSettings, create_app
+
+    app = create_app(ServeSettings(token="t", data=tmp_path / "runs", rows=10, direction="left"))
+    cfg = app.state.supervisor.config
+    assert cfg.rows == 10 and cfg.direction == "left"
 
 
 def test_the_dashboard_page_is_served(srv):

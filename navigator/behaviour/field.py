@@ -37,7 +37,7 @@ from navigator.perception.end_of_row import end_of_row, rows_beyond
 from navigator.perception.orientation import OrientationConfig, turning_direction
 from navigator.perception.pipeline import Detection
 from navigator.perception.reentry import reentry_point
-from navigator.perception.spacing import lateral_histogram, spacing_from_histogram
+from navigator.perception.spacing import lateral_histogram, neighbour_masses, spacing_from_histogram
 from navigator.perception.tracking import scan_near
 from navigator.perception.triangle_scan import RowLine
 from navigator.robot.protocols import CameraFrame, Pose2D, VelocityCommand, wrap_angle
@@ -64,6 +64,7 @@ class FieldNavigationConfig:
     doubt_travel: float = 1.0  # m a doubted EOR must hold over before it is believed
     vote_min_frames: int = 5
     vote_share: float = 0.25  # last row: share of its frames that must see the field edge on the turn side (middle rows: none do)
+    beyond_last_share: float = 0.2  # last row: a row beside it on the edge side with this share of the other side's is reported
     first_vote_share: float = 0.02  # first row: share of its frames that must name the turn (and the other side 4x fewer)
     reentry_gate: float = 0.4  # G: a row further than this share of d_r from the next row's line is not the next row
     gap_travel: float = 3.0  # m driven along the row line with no row in view (a gap) before the row counts as lost (first row)
@@ -181,6 +182,7 @@ class FieldNavigator:
         self._doubt_since: float | None = None
         self._turn_votes = {"left": 0, "right": 0, "none": 0}
         self._frames_with_row = 0
+        self._row_hist: np.ndarray | None = None  # this row's lateral histogram: the rows beside it
         self._gap_since: float | None = None
         self._neighbour_along: float | None = None  # where, in a gap, a row beside this one was last in view
         self._neighbour_seen = False
@@ -314,6 +316,7 @@ class FieldNavigator:
         hist = lateral_histogram(det.mask, self.k.scaled(mw, mh), self.mount, view.mask_line)
         if hist is not None:
             self._spacing_hist = hist if self._spacing_hist is None else self._spacing_hist + hist
+            self._row_hist = hist if self._row_hist is None else self._row_hist + hist
 
     @property
     def row_spacing(self) -> float | None:
@@ -495,6 +498,24 @@ class FieldNavigator:
         edge_votes = self._turn_votes.get(opposite(side), 0)
         return edge_votes >= max(c.vote_min_frames, c.vote_share * n)
 
+    def _last_row_evidence(self, side: str) -> list[str]:
+        """Why O_F made this row the last, for the operator, and a warning when a row was seen
+        beside it on the edge side over part of it: a field's outermost row with most of its
+        plants missing looks like the field's edge to O_F (a real verge's boundary, which the
+        network marks as a row, can look like such a row too, so this only informs)."""
+        n, edge = max(1, self._frames_with_row), self._turn_votes.get(opposite(side), 0)
+        out = [f"row {self.status.row_index + 1} is the last: O_F saw the field edge on the {side} on {edge}/{n} frames"]
+        spacing = self.row_spacing
+        if self._row_hist is not None and spacing is not None:
+            left, right = neighbour_masses(self._row_hist, spacing)
+            edge_side, other = (left, right) if side == "left" else (right, left)
+            if other > 0 and edge_side >= self.config.beyond_last_share * other:
+                out.append(
+                    f"warning: a row {spacing:.2f} m to the {side} was in view over part of this row ({edge_side / other:.0%} as much as "
+                    f"the row on the {opposite(side)}): if it is a row with gaps, give the number of rows to cover it (--rows)"
+                )
+        return out
+
     def _start_switch(self, pose, frame, det, view, end_along, heading, frame_row, events) -> FieldOutput:
         st, c = self.status, self.config
         if self.first_side is None:
@@ -511,6 +532,8 @@ class FieldNavigator:
         side = self.side_for_row(st.row_index)
         assert side is not None
         finish = self._is_last_row(side)
+        if finish and c.rows is None:
+            events.extend(self._last_row_evidence(side))
         if self.row_length is None:
             self.row_length = end_along
             st.row_length = end_along

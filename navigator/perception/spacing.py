@@ -78,3 +78,11 @@ def spacing_from_histogram(hist: np.ndarray, lo: float = 0.3, hi: float = 1.5, m
     pts = np.concatenate([np.abs(x[w]) for w in near])
     wts = np.concatenate([hist[w] for w in near])
     return float(np.average(pts, weights=wts)) if wts.sum() > 0 else s
+
+
+def neighbour_masses(hist: np.ndarray, spacing: float, window: float = 0.25) -> tuple[float, float]:
+    """Row pixels of a lateral histogram within ``window`` * spacing of the neighbouring row
+    lines, (left, right): how much of each neighbour was seen."""
+    x = -EXTENT_M + BIN_M * (np.arange(len(hist)) + 0.5)
+    w = window * spacing
+    return float(hist[np.abs(x - spacing) <= w].sum()), float(hist[np.abs(x + spacing) <= w].sum())
