@@ -161,5 +161,6 @@ class NavigatorState(_State):
     perception: PerceptionMsg
     timings: TimingsMsg
     event: str  # the last human-readable event
+    warning: str | None = None  # the run's latest warning for the operator (events that begin "warning:")
     cause: str | None = None  # why the run ended (fault, stop, e-stop, done)
     manual_by: str | None = None  # who holds manual control

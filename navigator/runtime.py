@@ -83,6 +83,7 @@ class Navigator:
         self.automation: FieldNavigator | None = None
         self.estimator = PoseEstimator(config.heading)
         self.events: deque[tuple[float, str]] = deque(maxlen=config.events_kept)
+        self.warning: str | None = None
         self.cause: str | None = None
         self.manual_by: str | None = None
         self.rows_done = 0
@@ -111,6 +112,8 @@ class Navigator:
 
     def _event(self, text: str) -> None:
         self.events.append((self.robot.clock.now(), text))
+        if text.startswith("warning:"):
+            self.warning = text  # kept on screen, where the next event would replace it
 
     @property
     def last_event(self) -> str:
@@ -199,6 +202,7 @@ class Navigator:
         return False, f"unknown command {cmd!r}"
 
     def _begin_automation(self) -> None:
+        self.warning = None
         cam = self.robot.camera
         sim = self._similarity_factory() if self._similarity_factory else None
         fcfg = self.config.navigation
@@ -351,6 +355,7 @@ class Navigator:
             perception=perc,
             timings=timings,
             event=self.last_event,
+            warning=self.warning,
             cause=self.cause,
             manual_by=self.manual_by,
         )

@@ -76,6 +76,7 @@ def state_json(sup: Supervisor, settings: ServeSettings) -> dict:
             "perception": PerceptionMsg().model_dump(mode="json"),
             "timings": {},
             "event": snap.fault or "navigator starting",
+            "warning": None,
             "cause": snap.fault,
             "t": 0.0,
             "frame": None,

@@ -50,6 +50,13 @@ def test_page_loads_with_camera_and_map(page, srv):
     page.wait_for_function("document.getElementById('camera').naturalWidth > 0", timeout=15000)
     assert page.evaluate("document.getElementById('camera').naturalWidth") == 480
     assert page.locator("#btn-estop").is_visible()
+    # a warning for the operator shows in its own banner (the state carries it; none yet)
+    assert page.locator("#warning").is_hidden()
+    shown = page.evaluate(
+        "(() => { rownav.update({...rownav.state.last, warning: 'warning: a row 0.61 m to the right was in view'});"
+        " const w = document.getElementById('warning'); return [w.hidden, w.textContent]; })()"
+    )
+    assert shown == [False, "⚠ a row 0.61 m to the right was in view"]
     # the field map drew the rows
     page.wait_for_function("document.getElementById('map').getContext('2d').getImageData(0,0,560,360).data.some(v => v > 0)")
     assert srv.token not in page.content()

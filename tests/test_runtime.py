@@ -235,6 +235,23 @@ def test_bad_frames_and_perception_errors_do_not_crash():
     assert "camera error" in s.event
 
 
+def test_a_warning_stays_in_the_state_until_the_next_start():
+    """Several events come in one step and the screen shows the last: a warning for the operator
+    (e.g. a row seen beyond the last row) is kept in the state on its own."""
+    nav, bot = make_nav()
+    nav.submit(Start())
+    steps(nav, bot, 3)
+    assert steps(nav, bot, 1).warning is None
+    nav._event("warning: a row 0.61 m to the right was in view")
+    nav._event("EOR at 2.8 m: last row")
+    s = steps(nav, bot, 2)
+    assert s.warning == "warning: a row 0.61 m to the right was in view" and s.event != s.warning
+    nav.submit(Stop())
+    steps(nav, bot, 1)
+    nav.submit(Start())
+    assert steps(nav, bot, 1).warning is None
+
+
 def test_state_round_trips_through_json():
     nav, bot = make_nav()
     nav.submit(Start())

@@ -144,6 +144,8 @@ function update(s) {
   $("row-index").textContent = `${(s.row_index || 0) + 1}`;
   $("direction").textContent = s.direction ? `${s.direction}${s.direction_source ? " (" + s.direction_source + ")" : ""}` : "–";
   $("event").textContent = s.event || "";
+  const warn = (s.warning || "").replace(/^warning:\s*/, "");
+  $("warning").hidden = !warn; $("warning").textContent = warn ? `⚠ ${warn}` : ""; $("warning").title = warn;
   for (const [k, on] of Object.entries(s.lamps || {})) { const el = $(`lamp-${k}`); if (el) el.classList.toggle("on", !!on); }
   $("fps").textContent = fmt(s.fps, 1);
   $("cmd-v").textContent = fmt(s.cmd.v); $("cmd-w").textContent = fmt(s.cmd.w);
@@ -336,4 +338,5 @@ async function boot() {
   setInterval(recordings, 10000);
   connect();
 }
+window.rownav = { state, update };  // for the browser console and the tests
 boot();
