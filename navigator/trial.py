@@ -405,6 +405,7 @@ def summarise(cfg, opts: TrialOptions, records: list[dict], evals: list[dict], w
         "sim_seconds": sum(r["sim_seconds"] for r in records),
         "wall_seconds": wall,
         "outcomes": {r["corner"]: {"outcome": r["outcome"], "cause": r["cause"]} for r in records},
+        "warnings": {c: w for c, w in ((r["corner"], [e for e in r["events"] if e.startswith("warning:")]) for r in records) if w},
         "transitions": table,
         "failures": failures,
         "recordings": [r["rrd"] for r in records if r["rrd"]],
@@ -443,6 +444,9 @@ def format_table(s: dict) -> str:
     lines.append("")
     for c, o in s["outcomes"].items():
         lines.append(f"  {c}: {o['outcome']} - {o['cause']}")
+    for c, warnings in s.get("warnings", {}).items():
+        for w in warnings:
+            lines.append(f"  {c}: {w}")
     if s["failures"]:
         lines.append("failures:")
         for fl in s["failures"]:

@@ -53,6 +53,14 @@ def test_tiny_trial_covers_every_row_from_every_corner(tiny_trial):
     assert s["xte_median_cm"] < 3.0 and s["heading_median_deg"] < 1.5
     assert all(o["outcome"] == "done" for o in s["outcomes"].values())
     assert s["sim_seconds"] > s["wall_seconds"]  # faster than real time
+    assert s["warnings"] == {}  # no warning for the operator on a plain field
+
+
+def test_the_table_lists_each_corners_warnings(tiny_trial):
+    from navigator.trial import format_table
+
+    s = dict(tiny_trial[0], warnings={"S2": ["warning: a row 0.61 m to the right was in view over part of this row"]})
+    assert "  S2: warning: a row 0.61 m to the right was in view over part of this row" in format_table(s).splitlines()
 
 
 def test_trial_writes_plot_json_and_readable_recordings(tiny_trial):
