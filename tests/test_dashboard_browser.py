@@ -52,6 +52,7 @@ def test_page_loads_with_camera_and_map(page, srv):
     assert page.locator("#btn-estop").is_visible()
     # a warning for the operator shows in its own banner (the state carries it; none yet)
     assert page.locator("#warning").is_hidden()
+    page.wait_for_function("window.rownav && window.rownav.state.last && window.rownav.state.last.cmd", timeout=15000)
     shown = page.evaluate(
         "(() => { rownav.update({...rownav.state.last, warning: 'warning: a row 0.61 m to the right was in view'});"
         " const w = document.getElementById('warning'); return [w.hidden, w.textContent]; })()"
