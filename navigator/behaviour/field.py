@@ -586,15 +586,12 @@ class FieldNavigator:
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
         return (pose.x + c * fx - s * fy, pose.y + s * fx + c * fy)
 
-    def _offset_from_target(self, pose: Pose2D, view: RowView, sw: RowSwitcher) -> tuple[float, float] | None:
-        """How far (m, across the row frame) the row in view lies from the next row's line, and
-        how far (rad) its direction is turned from the rows' (the next row is parallel to the last)."""
-        rp = row_pose_from_image_line(self.k.scaled(view.width, view.height), self.mount, view.line.top_x, view.line.bottom_x)
-        if rp is None or sw.d_r is None:
-            return None
-        observed = sw.lateral(pose) - rp.lateral_offset * math.cos(pose.yaw - sw.plan.row_heading)
-        turned = wrap_angle(pose.yaw - rp.heading_error - sw.plan.row_heading - math.pi)
-        return observed - sw.sign * sw.d_r, turned
+    @staticmethod
+    def _target_line(sw: RowSwitcher) -> tuple[float, tuple[float, float]]:
+        """The next row's line, as a row frame: the last row's direction reversed, d_r across."""
+        assert sw.d_r is not None
+        h, (ox, oy), d = sw.plan.row_heading, sw.plan.origin, sw.sign * sw.d_r
+        return wrap_angle(h + math.pi), (ox - d * math.sin(h), oy + d * math.cos(h))
 
     def _step_switching(self, dt, pose, frame, det, events: list[str] | None = None, view: RowView | None = None) -> FieldOutput:
         sw, st = self.switcher, self.status
@@ -606,15 +603,14 @@ class FieldNavigator:
         if view is not None and sw.state is RowSwitchState.G_REENTER and sw.d_r is not None:
             # only the next row may pull the robot in: not a neighbour seen across a gap in it, nor
             # a line slanted across the rows (TSM joining a neighbour to the row's first plants)
-            target = self._offset_from_target(pose, view, sw)
-            if target is not None:
-                off, turned = target
-                if abs(off) > self.config.reentry_gate * sw.d_r or abs(turned) > math.radians(self.config.row_prior_heading_gate_deg):
-                    if not self._g_gate_reported:
-                        deg = math.degrees(turned)
-                        events.append(f"re-entry: the row in view is {off:+.2f} m, {deg:+.0f} deg off the next row: driving on towards it")
-                        self._g_gate_reported = True
-                    view = None
+            off, turned = self._offset_from_line(pose, view, self._target_line(sw))
+            gate_rad = math.radians(self.config.row_prior_heading_gate_deg)
+            if off is not None and (abs(off) > self.config.reentry_gate * sw.d_r or abs(turned) > gate_rad):
+                if not self._g_gate_reported:
+                    deg = math.degrees(turned)
+                    events.append(f"re-entry: the row in view is {off:+.2f} m, {deg:+.0f} deg off the next row: driving on towards it")
+                    self._g_gate_reported = True
+                view = None
         st.view = view
         st.lateral_m = st.heading_error_deg = st.eor_distance = None
         row_found = view is not None
