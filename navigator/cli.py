@@ -25,6 +25,14 @@ def _cmd_train(args: argparse.Namespace) -> int:
         data = [root / "train"]
         val = val or root / "test"
     _check_threads(args.threads)
+    out = _folder(args.out, "--out")
+    for flag, value in (("--epochs", args.epochs), ("--batch-size", args.batch_size), ("--limit", args.limit)):
+        if value is not None and value < 1:
+            raise UsageError(f"{flag} must be at least 1")
+    if args.lr <= 0:
+        raise UsageError("--lr must be above 0")
+    if args.weight and (len(args.weight) > max(1, len(data)) or min(args.weight) <= 0):
+        raise UsageError("--weight: one positive sampling weight per --data folder")
     if not 0.0 <= args.verge_paste <= 1.0:
         raise UsageError("--verge-paste must be a share between 0 and 1")
     if not 0.0 <= args.weed_paste <= 1.0:
@@ -47,7 +55,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
             raise UsageError(f"{d}: expected image/ and label/ folders (CRDLD layout)")
     cfg = TrainConfig(
         data=data,
-        out=Path(args.out),
+        out=out,
         epochs=args.epochs,
         batch_size=args.batch_size,
         lr=args.lr,
@@ -88,6 +96,14 @@ def _cmd_detect(args: argparse.Namespace) -> int:
     return run_batch([Path(p) for p in args.paths], Path(args.out), grey=False, process=detector, overlays=overlays)
 
 
+def _folder(path: str, flag: str) -> Path:
+    """An output folder given on the command line: it may not exist yet, but may not be a file."""
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"{flag} {out} exists and is not a folder")
+    return out
+
+
 def _check_threads(n: int | None) -> None:
     if n is not None and n < 1:
         raise UsageError("--threads must be at least 1")
@@ -119,8 +135,9 @@ def _cmd_sim_render(args: argparse.Namespace) -> int:
         raise UsageError("--fps must be positive")
     if not 0 < args.speed <= 1.0:
         raise UsageError("--speed must be in (0, 1] m/s (the robot's top speed is 1 m/s)")
+    out = _folder(args.out, "--out")
     try:
-        return render_run(args.field, args.seed, args.frames, Path(args.out), fps=args.fps, speed=args.speed)
+        return render_run(args.field, args.seed, args.frames, out, fps=args.fps, speed=args.speed)
     except FieldConfigError as exc:
         raise UsageError(str(exc)) from exc
 
@@ -130,7 +147,13 @@ def _cmd_sim_dataset(args: argparse.Namespace) -> int:
 
     if args.n < 1:
         raise UsageError("--n must be at least 1")
-    return make_dataset(args.n, Path(args.out), seed=args.seed, size=args.size)
+    if not 64 <= args.size <= 2048:
+        raise UsageError("--size must be between 64 and 2048 pixels")
+    out = _folder(args.out, "--out")
+    for sub in ("image", "depth", "label"):
+        if (out / sub).exists() and not (out / sub).is_dir():
+            raise UsageError(f"--out {out}: {out / sub} exists and is not a folder")
+    return make_dataset(args.n, out, seed=args.seed, size=args.size)
 
 
 def _cmd_trial(args: argparse.Namespace) -> int:
@@ -152,9 +175,7 @@ def _cmd_trial(args: argparse.Namespace) -> int:
         raise UsageError("--rows must be at least 1")
     if args.jobs is not None and args.jobs < 1:
         raise UsageError("--jobs must be at least 1")
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {out} exists and is not a folder")
+    out = _folder(args.out, "--out")
     opts = TrialOptions(
         field=args.field,
         seed=args.seed,
@@ -201,9 +222,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
             raise UsageError(f"--{name.replace('_', '-')} must be a port number (1-65535)")
     if args.rows is not None and args.rows < 1:
         raise UsageError("--rows must be at least 1")
-    data = Path(args.data)
-    if data.exists() and not data.is_dir():
-        raise UsageError(f"--data {data} exists and is not a folder")
+    data = _folder(args.data, "--data")
     token = args.token or os.environ.get("ROWNAV_TOKEN")
     generated = token is None
     if generated:

@@ -133,6 +133,24 @@ def test_out_pointing_at_a_folder_and_overlays_at_a_file_are_clear_errors(masks,
     assert "is a file" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["sim", "render", "--frames", "1", "--out", "{f}"],
+        ["sim", "dataset", "--n", "1", "--out", "{f}"],
+        ["train", "--data", "{d}", "--out", "{f}"],
+        ["trial", "--field", "tiny", "--out", "{f}"],
+    ],
+)
+def test_an_output_folder_that_is_a_file_is_a_clear_error(argv, tmp_path, capsys):
+    f = tmp_path / "taken.txt"
+    f.write_text("keep me")
+    assert main([a.format(f=f, d=tmp_path) for a in argv]) == 2
+    err = capsys.readouterr().err
+    assert f"{f} exists and is not a folder" in err and "Traceback" not in err
+    assert f.read_text() == "keep me"
+
+
 def test_same_file_names_in_two_folders_stay_apart(tmp_path):
     for sub in ("a", "b"):
         (tmp_path / sub).mkdir()
@@ -158,7 +176,14 @@ def test_tsm_refuses_a_photo(tmp_path, capsys):
         (["detect", "x.jpg", "--out", "o.csv", "--threads", "0"], "--threads"),
         (["detect", "x.jpg", "--out", "o.csv", "--threads", "-2"], "--threads"),
         (["sim", "render", "--out", "d", "--speed", "-1"], "--speed"),
-        (["train", "--threads", "0"], "--threads"),
+        (["train", "--data", "nowhere", "--threads", "0"], "--threads"),
+        (["train", "--data", "nowhere", "--epochs", "0"], "--epochs must be at least 1"),
+        (["train", "--data", "nowhere", "--batch-size", "0"], "--batch-size must be at least 1"),
+        (["train", "--data", "nowhere", "--limit", "0"], "--limit must be at least 1"),
+        (["train", "--data", "nowhere", "--lr", "-0.1"], "--lr must be above 0"),
+        (["train", "--data", "nowhere", "--weight", "0"], "--weight"),
+        (["train", "--data", "nowhere", "--weight", "1", "--weight", "2"], "one positive sampling weight per --data folder"),
+        (["sim", "dataset", "--n", "2", "--out", "d", "--size", "3"], "--size must be between 64 and 2048"),
     ],
 )
 def test_bad_numbers_are_refused(argv, msg, capsys):

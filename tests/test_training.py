@@ -44,6 +44,12 @@ def test_train_rejects_a_folder_without_the_layout(tmp_path, capsys):
     assert "expected image/ and label/" in capsys.readouterr().err
 
 
+def test_train_refuses_fewer_frames_than_one_batch(tiny_set, tmp_path, capsys):
+    assert main(["train", "--data", str(tiny_set), "--batch-size", "16", "--epochs", "1", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "8 training frames are fewer than one batch of 16" in err and "Traceback" not in err
+
+
 def test_train_at_another_input_size(tiny_set, tmp_path):
     out = tmp_path / "small"
     args = ["train", "--data", str(tiny_set), "--epochs", "1", "--batch-size", "4", "--half-res-head", "--input-size", "128"]

@@ -367,6 +367,8 @@ def train(cfg: TrainConfig) -> dict:
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=1e-4)
     draws = len(parts[0][0])  # an epoch is as many draws as the first folder has frames
     steps_per_epoch = draws // cfg.batch_size
+    if steps_per_epoch == 0:
+        raise TrainInputError(f"{draws} training frames are fewer than one batch of {cfg.batch_size}: lower --batch-size")
     total = cfg.epochs * steps_per_epoch
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=cfg.lr, total_steps=total, pct_start=0.1)
     pos_weight = torch.tensor(4.0)
