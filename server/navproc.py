@@ -12,6 +12,7 @@ from __future__ import annotations
 import asyncio
 import math
 import os
+import signal
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -118,7 +119,16 @@ class RunRecorder:
             figures = self.figures(state)
         except Exception as exc:  # the figures are a report, never a reason to lose the run
             figures = {"figures_error": str(exc)}
-        meta = self.meta(outcome=state.mode.value, cause=state.cause, rows_done=state.rows_done, **figures)
+        # a run that ends idle was stopped by someone (the cause says who); one still under way
+        # when the navigator shuts down was interrupted; the other ends are the final mode
+        from navigator.messages import Mode
+
+        outcome, cause = state.mode.value, state.cause
+        if state.mode is Mode.IDLE:
+            outcome = "stopped"
+        elif state.mode in (Mode.AUTO, Mode.PAUSED, Mode.MANUAL):
+            outcome, cause = "interrupted", f"the supervisor shut down during the run ({state.mode.value})"
+        meta = self.meta(outcome=outcome, cause=cause, rows_done=state.rows_done, **figures)
         self.store.write_meta(self.id, meta)
         return meta
 
@@ -142,7 +152,11 @@ class RunRecorder:
 
 
 def navigator_main(conn, cfg: NavProcConfig) -> None:
-    """Entry point of the navigator process."""
+    """Entry point of the navigator process. Its life is the supervisor's: Ctrl-C or SIGTERM to
+    the process group is left to the supervisor, which asks for a shutdown (the run under way is
+    recorded as interrupted) and kills after 3 s; if the supervisor dies, the channel closes."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     cv2.setNumThreads(1)
     try:
         asyncio.run(_serve(conn, cfg))

@@ -123,6 +123,18 @@ def test_no_path_outside_the_data_folder(srv, bad):
     assert b"root:" not in r.content
 
 
+def test_a_stopped_run_is_recorded_as_stopped_with_who(srv):
+    before = {r["id"] for r in srv.client.get("/api/recordings").json()}
+    assert srv.post("/api/start").status_code == 200
+    wait_for(lambda: mode(srv) == "auto", timeout=30)
+    assert srv.post("/api/stop").status_code == 200
+
+    def finished():
+        return [r for r in srv.client.get("/api/recordings").json() if r["id"] not in before and r["outcome"] != "running"]
+
+    r = wait_for(finished, timeout=10)[0]
+    assert r["outcome"] == "stopped" and r["cause"].startswith("stopped by ")
+
 def test_state_websocket_pushes_at_ten_hertz(srv):
     import websockets
 
@@ -256,3 +268,16 @@ def test_the_dashboard_page_is_served(srv):
     field = srv.client.get("/api/field").json()
     assert len(field["rows"]) == 4
     assert isinstance(httpx.get(srv.url + "/api/track").json()["points"], list)
+
+
+def test_a_run_under_way_when_the_server_stops_is_recorded_as_interrupted(tmp_path):
+    from server.runs import RunStore
+
+    s = Server(tmp_path / "runs")
+    try:
+        assert s.post("/api/start").status_code == 200
+        wait_for(lambda: s.state()["mode"] == "auto", timeout=30)
+    finally:
+        s.close()
+    (run,) = RunStore(tmp_path / "runs").list()
+    assert run["outcome"] == "interrupted" and "during the run" in run["cause"]
