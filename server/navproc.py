@@ -41,6 +41,8 @@ class NavProcConfig:
 
 def annotate(rgb: np.ndarray, det, state) -> np.ndarray:
     """The camera frame with the mask, the row line, the EOR line and the re-entry point."""
+    from navigator.perception.overlay import draw_caption
+
     img = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
     H, W = img.shape[:2]
     if det is not None and det.mask is not None:
@@ -63,8 +65,7 @@ def annotate(rgb: np.ndarray, det, state) -> np.ndarray:
         cv2.circle(img, (int(p.reentry[0]), int(p.reentry[1])), 7, (255, 120, 40), 2, cv2.LINE_AA)
     cv2.line(img, (W // 2, H - 12), (W // 2, H - 1), (255, 255, 255), 1)
     label = f"{state.mode.value}  {state.fsm_state or state.behaviour}  row {state.row_index + 1}"
-    cv2.putText(img, label, (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (0, 0, 0), 3, cv2.LINE_AA)
-    cv2.putText(img, label, (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (255, 255, 255), 1, cv2.LINE_AA)
+    draw_caption(img, label)  # the same legible caption as `rownav detect --overlays`
     return img
 
 
