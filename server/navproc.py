@@ -69,6 +69,9 @@ def annotate(rgb: np.ndarray, det, state) -> np.ndarray:
     return img
 
 
+META_EVERY_S = 5.0  # how often a run under way rewrites its run.json (duration, rows done)
+
+
 class RunRecorder:
     """One run: the rerun recording, the states for its figures, and its run.json."""
 
@@ -88,6 +91,7 @@ class RunRecorder:
         self.log = {k: [] for k in ("t", "x", "y", "yaw", "behaviour", "fsm", "row")}
         self.t0: float | None = None
         store.write_meta(self.id, self.meta(outcome="running"))
+        self._meta_written = time.monotonic()
 
     def meta(self, **extra) -> dict:
         return {
@@ -110,6 +114,9 @@ class RunRecorder:
             self.log[k].append(float(v))
         self.log["behaviour"].append(state.behaviour)
         self.log["fsm"].append(state.fsm_state or "")
+        if time.monotonic() - self._meta_written >= META_EVERY_S:  # the list shows a run under way growing
+            self.store.write_meta(self.id, self.meta(outcome="running", rows_done=state.rows_done))
+            self._meta_written = time.monotonic()
         self.log["row"].append(state.row_index)
 
     def finish(self, state) -> dict:

@@ -127,6 +127,13 @@ def test_a_stopped_run_is_recorded_as_stopped_with_who(srv):
     before = {r["id"] for r in srv.client.get("/api/recordings").json()}
     assert srv.post("/api/start").status_code == 200
     wait_for(lambda: mode(srv) == "auto", timeout=30)
+
+    def under_way(longer_than: float = -1.0):
+        runs = srv.client.get("/api/recordings").json()
+        return [r for r in runs if r["id"] not in before and r["outcome"] == "running" and r["duration_s"] > longer_than]
+
+    first = wait_for(under_way, timeout=10)[0]
+    wait_for(lambda: under_way(first["duration_s"] + 1.0), timeout=15)  # a run under way shows its duration growing
     assert srv.post("/api/stop").status_code == 200
 
     def finished():
