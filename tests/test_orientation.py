@@ -4,7 +4,7 @@ import numpy as np
 
 from navigator.perception.orientation import is_last_row, turning_direction
 from navigator.perception.triangle_scan import triangle_scan
-from tests.synth import perspective_rows
+from tests.synth import perspective_rows, x_on_line
 
 VP = (256.0, 20.0)  # horizon inside the image, as on the real camera
 
@@ -96,3 +96,49 @@ def test_vegetation_index():
 
     img = np.array([[[60, 140, 40], [110, 90, 75], [200, 200, 200]]], np.uint8)
     assert vegetation(img, 0.06).tolist() == [[True, False, False]]
+
+
+def _edge_row_on_the_right():
+    """Soft network-like map: the robot's row and two rows to its left; the field ends on the right."""
+    import cv2
+
+    mask = perspective_rows(vp=VP, bottoms=(-320.0, -30.0, 256.0)).astype(np.float32) / 255
+    return cv2.GaussianBlur(mask, (0, 0), 1.5) / cv2.GaussianBlur(mask, (0, 0), 1.5).max()
+
+
+def test_a_faint_line_beyond_the_edge_row_is_not_a_row():
+    """A response well below the network's decision level (a verge's foot, a line of weeds)
+    beyond the outermost row must not make an edge row look like a middle one."""
+    import cv2
+
+    from navigator.perception.orientation import OrientationConfig
+
+    mask = _edge_row_on_the_right()
+    faint = np.zeros_like(mask)
+    cv2.line(faint, (int(x_on_line(VP, 256.0, 60.0)) + 40, 60), (600, 511), 0.3, 12, cv2.LINE_AA)
+    mask = np.maximum(mask, faint)
+    line = triangle_scan(mask)
+    assert turning_direction(mask, line).turn == "left"
+    soft = turning_direction(mask, line, OrientationConfig(row_level=None))  # summing the soft map, as before
+    assert soft.turn == "none" and soft.peak_right > 0
+
+
+def test_the_central_rows_own_bent_pixels_are_not_a_neighbour():
+    """A central row that bends or widens beside the TSM line (a large plant, a curve) is
+    blanked with all its pixels, not just a straight band: rays grazing it find no row."""
+    import cv2
+
+    from navigator.perception.sweeps import without_central_row
+
+    mask = _edge_row_on_the_right()
+    x = x_on_line(VP, 256.0, 300.0)
+    cv2.ellipse(mask, (int(x) + 14, 300), (22, 90), 0, 0, 360, 1.0, -1)  # a wide plant on the row's right
+    line = triangle_scan(mask)
+    band_only = without_central_row(mask, line)
+    whole = without_central_row(mask, line, row_level=0.5)
+    cols = np.arange(512)[None, :]
+    right_of_line = cols > (line.top_x + (line.bottom_x - line.top_x) * np.arange(512)[:, None] / 511)
+    right_of_line[:40] = False  # above the vanishing point the drawn rows cross
+    left_over = (band_only[right_of_line] >= 0.5).sum(), (whole[right_of_line] >= 0.5).sum()
+    assert left_over[0] > 1000 and left_over[1] < 0.1 * left_over[0]  # what stays are the plant's tips
+    assert turning_direction(mask, line).turn == "left"

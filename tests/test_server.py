@@ -142,6 +142,7 @@ def test_a_stopped_run_is_recorded_as_stopped_with_who(srv):
     r = wait_for(finished, timeout=10)[0]
     assert r["outcome"] == "stopped" and r["cause"].startswith("stopped by ")
 
+
 def test_state_websocket_pushes_at_ten_hertz(srv):
     import websockets
 

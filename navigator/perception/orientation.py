@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from navigator.perception.linescan import prepare_mask
-from navigator.perception.sweeps import side_sweep
+from navigator.perception.sweeps import side_sweep, without_central_row
 from navigator.perception.triangle_scan import RowLine
 
 
@@ -35,6 +35,11 @@ class VergeConfig:
 @dataclass(frozen=True)
 class OrientationConfig:
     threshold: float = 6.0  # paper's empirical O_F threshold
+    # O_F counts the pixels of at least this row probability, as on the paper's binary mask: a
+    # little below the network's decision level (0.5), so rows it is unsure of (large crops
+    # against the sun) still count, above faint responses (a verge's foot, 0.2-0.35); None sums
+    # the soft map
+    row_level: float | None = 0.4
     exclusion_deg: float = 8.0  # rays this close to the central row belong to it
     min_peak: float = 0.05  # the stronger side's peak must reach this fraction of H
     verge: VergeConfig = VergeConfig()
@@ -115,6 +120,11 @@ def turning_direction(
         return TurnDecision("none", math.nan, 0.0, 0.0)
     m, scale = prepare_mask(mask)
     H = m.shape[0]
+    if cfg.row_level is not None:
+        # a faint response (a verge edge, a line of weeds) is no row: only what the network calls
+        # row counts, and the central row goes with all of its own pixels, not just a straight band
+        m, scale = (m.astype(np.float32) * scale >= cfg.row_level).astype(np.float32), 1.0
+        m = without_central_row(m, line, row_level=0.5)
     peaks = []
     for side in ("left", "right"):
         pts, sums = side_sweep(m, line, side, cfg.exclusion_deg, scale)

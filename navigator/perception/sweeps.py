@@ -38,7 +38,8 @@ def side_sweep(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Border points P on ``side`` whose ray from A leaves the central row by more than
     ``exclusion_deg``, and the mask sums along each A->P. The central row itself is blanked
-    first (a band of four line widths), so rays leaving A do not count its pixels."""
+    first (a band of four line widths; blank it whole beforehand with ``without_central_row``'s
+    ``row_level``), so rays leaving A do not count its pixels."""
     H, W = mask.shape
     mask = without_central_row(mask, line)
     pts = border_points(W, H, side, line.anchor_y, step or max(1.0, (H + W) / 384))
@@ -54,12 +55,33 @@ def side_sweep(
     return pts, line_sums(mask, a, pts, samples=samples, scale=scale)
 
 
-def without_central_row(mask: np.ndarray, line: RowLine, widths: float = 4.0) -> np.ndarray:
-    """A copy of the mask with the central row line blanked."""
+def without_central_row(
+    mask: np.ndarray, line: RowLine, widths: float = 4.0, row_level: float | None = None, reach: float = 0.15
+) -> np.ndarray:
+    """A copy of the mask with the central row line blanked: a band of ``widths`` line widths
+    along the TSM line and, with ``row_level``, on each image row the whole run of pixels at or
+    above it that the band touches (up to ``reach`` W either side of the line). The straight
+    band alone leaves the edges of a wide, bent or slightly missed row, and rays from A that
+    graze them would count the central row as a neighbour."""
     H, W = mask.shape
     out = mask.copy()
     thick = max(3, int(round(widths * W / 85)))
     p0 = (int(round(line.top_x * 16)), 0)
     p1 = (int(round(line.bottom_x * 16)), int(round((H - 1) * 16)))
+    if row_level is not None:  # on each image row, a window of +/- reach W around the line
+        r = max(1, int(reach * W))
+        offs = np.arange(-r, r + 1)
+        ys = np.arange(H)[:, None]
+        xs = np.round(line.top_x + (line.bottom_x - line.top_x) * ys / max(1, H - 1)).astype(np.int64) + offs[None, :]
+        inside = (xs >= 0) & (xs < W)
+        xs = np.clip(xs, 0, W - 1)
+        on = (mask[ys, xs] >= row_level) & inside
+        band = on & (np.abs(offs) <= thick / 2)[None, :]
+        seed = np.where(band, np.abs(offs)[None, :], 2 * r + 2).argmin(axis=1)  # the row's pixel nearest the line
+        k = np.arange(2 * r + 1)[None, :]
+        last_off = np.maximum.accumulate(np.where(on, -1, k), axis=1)[ys[:, 0], seed]  # the run's ends
+        next_off = np.minimum.accumulate(np.where(on, 2 * r + 1, k)[:, ::-1], axis=1)[:, ::-1][ys[:, 0], seed]
+        run = band.any(axis=1)[:, None] & (k > last_off[:, None]) & (k < next_off[:, None])
+        out[np.broadcast_to(ys, xs.shape)[run], xs[run]] = 0
     cv2.line(out, p0, p1, 0, thick, cv2.LINE_8, shift=4)
     return out
