@@ -114,10 +114,10 @@ class RunRecorder:
             self.log[k].append(float(v))
         self.log["behaviour"].append(state.behaviour)
         self.log["fsm"].append(state.fsm_state or "")
+        self.log["row"].append(state.row_index)
         if time.monotonic() - self._meta_written >= META_EVERY_S:  # the list shows a run under way growing
             self.store.write_meta(self.id, self.meta(outcome="running", rows_done=state.rows_done))
             self._meta_written = time.monotonic()
-        self.log["row"].append(state.row_index)
 
     def finish(self, state) -> dict:
         if self.rec is not None:

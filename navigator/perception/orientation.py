@@ -124,7 +124,7 @@ def turning_direction(
         # a faint response (a verge edge, a line of weeds) is no row: only what the network calls
         # row counts, and the central row goes with all of its own pixels, not just a straight band
         m, scale = (m.astype(np.float32) * scale >= cfg.row_level).astype(np.float32), 1.0
-        m = without_central_row(m, line, row_level=0.5)
+        m = without_central_row(m, line, row_level=0.5)  # runs of the 0/1 mask's ones
     peaks = []
     for side in ("left", "right"):
         pts, sums = side_sweep(m, line, side, cfg.exclusion_deg, scale)
