@@ -1,4 +1,5 @@
-"""Camera geometry shared by perception (back-projection) and the simulator (projection)."""
+"""Geometry shared by perception (back-projection), behaviour (lines on the ground) and the
+simulator (projection): the bottom of the import graph."""
 
 from __future__ import annotations
 
@@ -6,6 +7,57 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
+
+def wrap_angle(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+@dataclass(frozen=True)
+class Line2D:
+    """A directed line on the ground (a row's centre line, a leg of a manoeuvre): a point on it
+    and its heading. ``along`` and ``lateral`` give any point's coordinates in the line's frame:
+    distance along the heading from ``point``, and signed distance to its left."""
+
+    heading: float  # rad
+    point: tuple[float, float]
+
+    @property
+    def direction(self) -> tuple[float, float]:
+        return math.cos(self.heading), math.sin(self.heading)
+
+    @property
+    def normal(self) -> tuple[float, float]:
+        """The left normal."""
+        return -math.sin(self.heading), math.cos(self.heading)
+
+    def along(self, p) -> float:
+        """Distance of ``p`` (a pose or an (x, y) pair) along the line from its point."""
+        x, y = p if isinstance(p, tuple) else (p.x, p.y)
+        u = self.direction
+        return (x - self.point[0]) * u[0] + (y - self.point[1]) * u[1]
+
+    def lateral(self, p) -> float:
+        """Signed distance of ``p`` (a pose or an (x, y) pair) left of the line."""
+        x, y = p if isinstance(p, tuple) else (p.x, p.y)
+        n = self.normal
+        return (x - self.point[0]) * n[0] + (y - self.point[1]) * n[1]
+
+    def at(self, along: float) -> tuple[float, float]:
+        """The point ``along`` metres from the line's point."""
+        u = self.direction
+        return self.point[0] + along * u[0], self.point[1] + along * u[1]
+
+    def shifted(self, left: float) -> Line2D:
+        """The parallel line ``left`` metres to the left (negative: right)."""
+        n = self.normal
+        return Line2D(self.heading, (self.point[0] + left * n[0], self.point[1] + left * n[1]))
+
+    def reversed(self) -> Line2D:
+        return Line2D(wrap_angle(self.heading + math.pi), self.point)
+
+    def moved_to(self, point: tuple[float, float]) -> Line2D:
+        return Line2D(self.heading, point)
 
 
 @dataclass(frozen=True)

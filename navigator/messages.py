@@ -24,6 +24,17 @@ class Mode(str, Enum):
     DONE = "done"
 
 
+class Behaviour(str, Enum):
+    """What the navigator is doing within its mode."""
+
+    IDLE = "idle"
+    ROW_FOLLOWING = "row_following"
+    ROW_SWITCHING = "row_switching"
+    MANUAL = "manual"
+    DONE = "done"
+    FAILED = "failed"
+
+
 class _Cmd(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
     source: str = "operator"  # who sent it (shown in events; the navigator does not care)
@@ -148,7 +159,7 @@ class NavigatorState(_State):
     t: float  # seconds on the robot's clock
     frame: int | None  # camera frame index of this step (None: no frame this step)
     mode: Mode
-    behaviour: str  # idle, row_following, row_switching, manual, done, failed
+    behaviour: Behaviour
     fsm_state: str | None  # A...G while switching rows
     row_index: int  # 0-based row being covered
     rows_done: int

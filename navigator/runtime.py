@@ -22,9 +22,11 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from navigator.behaviour.field import FieldNavigationConfig, FieldNavigator
+from navigator.behaviour.field import FieldNavigationConfig, FieldNavigator, Outcome
 from navigator.estimation import HeadingFilterConfig, PoseEstimator
+from navigator.events import Event, OperatorWarning
 from navigator.messages import (
+    Behaviour,
     CmdMsg,
     Command,
     CommandResult,
@@ -82,7 +84,7 @@ class Navigator:
         self.mode = Mode.IDLE
         self.automation: FieldNavigator | None = None
         self.estimator = PoseEstimator(config.heading)
-        self.events: deque[tuple[float, str]] = deque(maxlen=config.events_kept)
+        self.events: deque[tuple[float, Event]] = deque(maxlen=config.events_kept)
         self.warning: str | None = None
         self.cause: str | None = None
         self.manual_by: str | None = None
@@ -96,7 +98,7 @@ class Navigator:
         self._resume_pending = False
         self.last_frame: CameraFrame | None = None
         self.last_detection = None
-        self._event("navigator ready")
+        self.note("navigator ready")
 
     # -- plumbing -----------------------------------------------------------------------------
     @property
@@ -110,14 +112,16 @@ class Navigator:
     def subscribe(self, fn: Callable[[NavigatorState], None]) -> None:
         self._subscribers.append(fn)
 
-    def _event(self, text: str) -> None:
-        self.events.append((self.robot.clock.now(), text))
-        if text.startswith("warning:"):
-            self.warning = text  # kept on screen, where the next event would replace it
+    def note(self, event: Event | str) -> None:
+        """Log an event of the run (text: for people only)."""
+        event = Event(event) if isinstance(event, str) else event
+        self.events.append((self.robot.clock.now(), event))
+        if isinstance(event, OperatorWarning):
+            self.warning = event.text  # kept on screen, where the next event would replace it
 
     @property
     def last_event(self) -> str:
-        return self.events[-1][1] if self.events else ""
+        return self.events[-1][1].text if self.events else ""
 
     # -- commands -------------------------------------------------------------------------------
     def submit(self, cmd: Command) -> CommandResult:
@@ -125,7 +129,7 @@ class Navigator:
         except an e-stop, which stops the drive at once)."""
         ok, msg = self._apply(cmd)
         if ok:
-            self._event(msg)
+            self.note(msg)
         return CommandResult(accepted=ok, mode=self.mode, message=msg)
 
     def _end_automation(self, mode: Mode, cause: str) -> None:
@@ -235,14 +239,14 @@ class Navigator:
             try:
                 frame = r.camera.capture()
             except Exception as exc:  # a bad frame is not a crash: the behaviour sees no frame
-                self._event(f"camera error: {exc}")
+                self.note(f"camera error: {exc}")
                 frame = None
             t1 = time.perf_counter()
             if frame is not None:
                 try:
                     det = self.detector(frame.rgb)
                 except Exception as exc:
-                    self._event(f"perception error on frame {frame.index}: {exc}")
+                    self.note(f"perception error on frame {frame.index}: {exc}")
                     det = None
             t_cap, t_det = (t1 - t0) * 1000, (time.perf_counter() - t1) * 1000
         cmd = VelocityCommand.stop()
@@ -255,17 +259,15 @@ class Navigator:
             out = self.automation.step(dt, pose, frame, det)
             t_beh = (time.perf_counter() - t2) * 1000
             for e in out.events:
-                self._event(e)
-                if e.startswith("row ") and e.endswith(" done"):
-                    self.rows_done += 1
+                self.note(e)
+            self.rows_done = out.rows_done
             cmd = out.cmd
             self._needs_frame = out.needs_frame
-            if out.outcome == "done":
+            if out.outcome is Outcome.DONE:
                 self.mode, self.cause = Mode.DONE, "field complete"
-                self._event("field complete")
                 cmd = VelocityCommand.stop()
-            elif out.outcome is not None:
-                self.mode, self.cause = Mode.FAULT, out.outcome.removeprefix("failed: ")
+            elif out.outcome is Outcome.FAILED:
+                self.mode, self.cause = Mode.FAULT, out.failure
                 cmd = VelocityCommand.stop()
         elif self.mode is Mode.MANUAL:
             if now - self._teleop_t <= cfg.teleop_timeout:
@@ -330,13 +332,13 @@ class Navigator:
                 )
             )
         if self.mode is Mode.MANUAL:
-            behaviour = "manual"
+            behaviour = Behaviour.MANUAL
         elif st is not None:
             behaviour = st.behaviour
         elif self.mode is Mode.DONE:
-            behaviour = "done"
+            behaviour = Behaviour.DONE
         else:
-            behaviour = "idle"
+            behaviour = Behaviour.IDLE
         gt = self.robot.ground_truth() if self.robot.ground_truth else None
         return NavigatorState(
             t=now,

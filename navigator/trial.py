@@ -101,6 +101,7 @@ def run_corner(opts: TrialOptions, corner: str) -> dict:
 
     cv2.setNumThreads(1)
     from navigator.behaviour.field import FieldNavigationConfig
+    from navigator.events import OperatorWarning
     from navigator.messages import Mode, Start
     from navigator.robot.robot import sim_robot
     from navigator.robot.sim.field import load_field_config
@@ -140,7 +141,7 @@ def run_corner(opts: TrialOptions, corner: str) -> dict:
         pt = s.pose_true
         for k, v in (("t", s.t), ("x", pt.x), ("y", pt.y), ("yaw", pt.yaw), ("ex", s.pose.x), ("ey", s.pose.y), ("eyaw", s.pose.yaw)):
             log[k].append(float(v))
-        log["behaviour"].append(s.behaviour)
+        log["behaviour"].append(s.behaviour.value)
         log["fsm"].append(s.fsm_state or "")
         log["row"].append(s.row_index)
         pose = (pt.x, pt.y, pt.yaw)
@@ -191,7 +192,8 @@ def run_corner(opts: TrialOptions, corner: str) -> dict:
         "switches": switches,
         "robot_length": world.robot.config.length,
         "c_distance": ncfg.navigation.switch.robot_length + ncfg.navigation.switch.clearance,
-        "events": [e for _, e in nav.events],
+        "events": [e.text for _, e in nav.events],
+        "warnings": [e.text for _, e in nav.events if isinstance(e, OperatorWarning)],
         "event_times": [float(t) for t, _ in nav.events],
     }
 
@@ -405,7 +407,7 @@ def summarise(cfg, opts: TrialOptions, records: list[dict], evals: list[dict], w
         "sim_seconds": sum(r["sim_seconds"] for r in records),
         "wall_seconds": wall,
         "outcomes": {r["corner"]: {"outcome": r["outcome"], "cause": r["cause"]} for r in records},
-        "warnings": {c: w for c, w in ((r["corner"], [e for e in r["events"] if e.startswith("warning:")]) for r in records) if w},
+        "warnings": {r["corner"]: r["warnings"] for r in records if r["warnings"]},
         "transitions": table,
         "failures": failures,
         "recordings": [r["rrd"] for r in records if r["rrd"]],

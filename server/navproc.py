@@ -204,7 +204,7 @@ async def _serve(conn, cfg: NavProcConfig) -> None:
             live_stream = rr.RecordingStream("rownav", recording_id="live")
             live_stream.set_sinks(rr.GrpcServerSink(bind_ip=cfg.rerun_host, port=cfg.rerun_grpc_port), default_blueprint=blueprint())
         except Exception as exc:  # the live view is optional; the run goes on without it
-            nav._event(f"live rerun stream unavailable: {exc}")
+            nav.note(f"live rerun stream unavailable: {exc}")
             live_stream = None
     conn.send({"kind": "hello", "pid": os.getpid(), "field": field_cfg.model_dump(), "seed": cfg.seed, "camera": list(cfg.camera)})
     run: RunRecorder | None = None

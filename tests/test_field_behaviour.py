@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from navigator.behaviour.field import FieldNavigationConfig, FieldNavigator, RowPrior
+from navigator.behaviour.field import FieldNavigationConfig, FieldNavigator, Outcome, RowPrior
 from navigator.robot.protocols import Pose2D
 from tests.navsynth import MOUNT, K, NoSimilarity, detection, frame, line_for_row, v_for_distance
 
@@ -25,7 +25,7 @@ def drive(nav: FieldNavigator, x: float, det_for_x, steps: int, events: list[str
     for i in range(steps):
         out = nav.step(DT, Pose2D(x, 0.0, 0.0), frame(i, i * DT), det_for_x(x))
         if events is not None:
-            events.extend(out.events)
+            events.extend(e.text for e in out.events)
         x += out.cmd.linear * DT
         if nav.status.behaviour != "row_following":
             break
@@ -112,7 +112,7 @@ def test_a_doubted_end_that_holds_long_enough_is_believed():
 def test_no_field_edge_in_the_first_row_stops_with_a_cause():
     nav = make()
     _, out = drive(nav, 0.0, eor_at(6.0, turn="none"), 400)
-    assert out.outcome is not None and out.outcome.startswith("failed: turn direction unknown")
+    assert out.outcome is Outcome.FAILED and out.failure.startswith("turn direction unknown")
     assert nav.status.behaviour == "failed"
 
 
@@ -155,7 +155,7 @@ def test_the_last_row_says_why_and_warns_of_a_row_seen_beyond_it(right_neighbour
     nav = make(initial_turn="left")
     nav.status.row_index = 1  # the next turn is to the right; O_F says the field ends on the right
     hist = _histogram({0.0: 200.0, 0.6: 100.0, -0.6: right_neighbour})
-    nav._row_hist, nav._spacing_hist = hist, hist.copy()
+    nav.beside.add(hist)
     events: list[str] = []
     drive(nav, 0.0, eor_at(6.0, turn="left"), 400, events)
     assert nav.switcher is not None and nav.switcher.plan.side == "right" and nav.switcher.plan.finish
@@ -175,7 +175,7 @@ def test_row_lost_without_an_end_fails_safely():
     drive(nav, 0.0, lambda x: detection(), 5)
     events: list[str] = []
     x, out = drive(nav, 0.5, lambda x: detection(found=False), 600, events)
-    assert out.cmd.linear == 0 and out.outcome is not None and "row lost" in out.outcome
+    assert out.cmd.linear == 0 and out.outcome is Outcome.FAILED and "row lost" in out.failure
     assert any("a gap?" in e for e in events)
     assert x - 0.5 == pytest.approx(nav.config.gap_travel, abs=0.4)  # drove on along the row first, then stopped
 
@@ -240,7 +240,7 @@ def test_at_the_start_a_row_beside_the_robot_is_not_taken_for_its_own():
     cmds = []
     for i in range(8):
         out = nav.step(DT, Pose2D(0.03 * i, 0.0, 0.0), frame(i), detection(top_x=neighbour[0], bottom_x=neighbour[1]))
-        events += out.events
+        events += [e.text for e in out.events]
         cmds.append(out.cmd.angular)
     assert any("not taken" in e for e in events)
     assert max(abs(w) for w in cmds) < 0.05  # drives on along its own line instead of turning
@@ -271,8 +271,7 @@ def _new_row_after_switch(nav: FieldNavigator, aimed_lateral: float, d_r: float 
     """The state after a switch: the robot at the origin facing +x, the switch's aimed line
     ``aimed_lateral`` m to its left."""
     c = nav.config
-    nav._new_row(RowPrior(0.0, (0.0, aimed_lateral), c.reentry_gate * d_r, c.row_prior_heading_gate_deg))
-    nav.row_start = (0.0, 0.0)
+    nav.start_row(RowPrior(0.0, (0.0, aimed_lateral), c.reentry_gate * d_r, c.row_prior_heading_gate_deg), (0.0, 0.0))
 
 
 def test_a_new_row_off_the_aimed_line_by_less_than_the_reentry_gate_is_taken():
@@ -282,8 +281,7 @@ def test_a_new_row_off_the_aimed_line_by_less_than_the_reentry_gate_is_taken():
     _new_row_after_switch(nav, aimed_lateral=0.2)
     follow(nav, nav.config.row_prior_frames + 5)
     assert nav.status.follow_status == "tracking"
-    h, pt = nav._row_frame()
-    assert abs(pt[1]) < 0.02  # the row line is now the row's own, not the aimed one
+    assert abs(nav.row_line.line().point[1]) < 0.02  # the row line is now the row's own, not the aimed one
 
 
 def test_once_the_row_is_known_the_narrow_gate_applies():
@@ -304,8 +302,7 @@ def test_a_new_row_slanted_against_the_last_rows_direction_is_not_taken():
     for _ in range(nav.config.row_prior_frames + 5):
         follow(nav, 1, slanted)
         assert nav.status.view is None
-    h, _ = nav._row_frame()
-    assert abs(h) < 1e-9
+    assert abs(nav.row_line.line().heading) < 1e-9
 
 
 def _in_g_reenter(nav: FieldNavigator, d_r: float = 0.6) -> Pose2D:
@@ -324,7 +321,7 @@ def _in_g_reenter(nav: FieldNavigator, d_r: float = 0.6) -> Pose2D:
         sw.plan.origin[1] + along * math.sin(h) + d_r * math.cos(h),
         h + math.pi,
     )
-    sw._enter(RowSwitchState.G_REENTER, pose)
+    sw.enter(RowSwitchState.G_REENTER, pose)
     nav.follower.reset()
     return pose
 
@@ -339,7 +336,7 @@ def test_re_entry_does_not_steer_on_a_line_slanted_across_the_rows():
     slanted = line_for_row(0.0, angle=math.radians(10.0))
     for i in range(5):
         out = nav.step(DT, pose, frame(500 + i), detection(top_x=slanted[0], bottom_x=slanted[1], eor_y=None))
-        events += out.events
+        events += [e.text for e in out.events]
         assert nav.status.view is None
         assert abs(out.cmd.angular) < 0.05
     assert any("deg off the next row" in e for e in events)
@@ -400,7 +397,7 @@ def test_a_gap_longer_than_the_gap_travel_is_driven_through_while_the_rows_besid
     # the same gap with nothing in view: the row is lost after the gap travel
     nav = make(initial_turn="left")
     _, out = drive(nav, 0.0, lambda x: detection(found=1.0 > x or x >= 6.0), 800)
-    assert out.outcome is not None and "row lost" in out.outcome
+    assert out.outcome is Outcome.FAILED and "row lost" in out.failure
 
 
 def test_when_tsm_picks_a_neighbour_the_row_on_the_row_line_is_searched_in_the_mask():
@@ -455,7 +452,7 @@ def test_an_earlier_switch_that_skipped_a_row_does_not_teach_the_fallback_d_r():
         return sw
 
     nav = make(initial_turn="left")
-    nav.switches = [done(1.21), done(0.62)]  # the first took the row beyond a gap
+    nav.switching.switches = [done(1.21), done(0.62)]  # the first took the row beyond a gap
     rows = [-1.2, -0.6, 0.0, 0.6, 1.2]
     drive(nav, 0.0, lambda x: masked_detection(rows, tsm=0.0), 30)
     drive(nav, 0.3, eor_at(6.0), 400)

@@ -10,6 +10,7 @@ import pytest
 from pydantic import ValidationError
 
 from navigator.clock import SimClock
+from navigator.events import OperatorWarning
 from navigator.messages import (
     EStop,
     EStopReset,
@@ -242,10 +243,12 @@ def test_a_warning_stays_in_the_state_until_the_next_start():
     nav.submit(Start())
     steps(nav, bot, 3)
     assert steps(nav, bot, 1).warning is None
-    nav._event("warning: a row 0.61 m to the right was in view")
-    nav._event("EOR at 2.8 m: last row")
+    nav.note(OperatorWarning("warning: a row 0.61 m to the right was in view"))
+    nav.note("EOR at 2.8 m: last row")
     s = steps(nav, bot, 2)
     assert s.warning == "warning: a row 0.61 m to the right was in view" and s.event != s.warning
+    nav.note("warning: text that only reads like a warning")  # the type decides, not the text
+    assert steps(nav, bot, 1).warning == "warning: a row 0.61 m to the right was in view"
     nav.submit(Stop())
     steps(nav, bot, 1)
     nav.submit(Start())

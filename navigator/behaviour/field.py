@@ -1,46 +1,48 @@
 """The field-scale automation: row following and row switching alternate until the last row.
 
 Per step it takes the fused pose and, when it asked for one, the camera frame with its
-detection; it returns the velocity command and what it wants next. Everything that needs
-the image (EOR distance, the row frame, R in the odometry frame, similarity) is computed here
-from the detection and handed to the plain state machines as numbers.
+detection; it returns the velocity command and what it wants next. ``FieldNavigator`` only
+arbitrates between small collaborators, each with one job:
 
-- The end of a row is confirmed only when the EOR persists over several frames at one place
-  on the ground (odometry plus the EOR line's ground distance), and, once the first row's
-  length is known, when it agrees with it: an EOR well short of the known length is doubted
-  (a gap): the robot slows down and must see it hold over a further stretch of travel.
-- The initial turning direction is voted over the first row's frames (O_F per frame); the
-  last row is the one whose frames show the field edge on the side of the next turn. A
-  user-given direction and row count override both.
+- ``RowLineEstimate`` (``row_line``): where the row being followed lies on the ground, and
+  which rows in view may be taken for it;
+- ``EorVote`` (``eor_vote``): an end of row is believed only when it persists over several
+  frames at one place on the ground and agrees with the known row length (else: a gap);
+- ``TurnVote`` and ``RowsBeside`` (``votes``): O_F's turning direction over the first row,
+  the last row, and the rows beside the rows followed (the spacing);
+- ``GapWatch`` (``gaps``): how far to drive on along the row line with no row in view;
+- ``SwitchSupervisor`` (``switch_supervisor``): plans and feeds each row switch (the A..G
+  machine of ``row_switching``) and learns from it.
+
+What needs the image is asked of the frame's ``Detection`` and handed on as numbers. A
+user-given direction and row count override O_F's.
 """
 
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass, field
+from enum import Enum
 from typing import Protocol
 
 import numpy as np
 
-from navigator.behaviour.row_switching import (
-    RowSwitchConfig,
-    RowSwitcher,
-    RowSwitchState,
-    SwitchInput,
-    SwitchPlan,
-    hold_line_command,
-)
+from navigator.behaviour.eor_vote import EorVote
+from navigator.behaviour.gaps import GapWatch
+from navigator.behaviour.row_line import RowLineEstimate, RowPrior, offset_from_line
+from navigator.behaviour.row_switching import RowSwitchConfig, RowSwitcher, RowSwitchState, SwitchInput, SwitchPlan, hold_line_command
+from navigator.behaviour.switch_supervisor import SwitchSupervisor
+from navigator.behaviour.views import GroundView, RowView, on_expected_line, tsm_or_tracked
+from navigator.behaviour.votes import RowsBeside, TurnVote, last_row_evidence, opposite
 from navigator.control.row_following import RowFollower, RowFollowingConfig
-from navigator.geometry import CameraIntrinsics, CameraMount, image_line_from_row_pose, row_pose_from_image_line
-from navigator.perception.end_of_row import end_of_row, rows_beyond
-from navigator.perception.orientation import OrientationConfig, turning_direction
+from navigator.events import Event, Failure, FieldComplete, OperatorWarning, RowDone
+from navigator.geometry import CameraIntrinsics, CameraMount, Line2D
+from navigator.messages import Behaviour
+from navigator.perception.orientation import OrientationConfig
 from navigator.perception.pipeline import Detection
-from navigator.perception.reentry import reentry_point
-from navigator.perception.spacing import lateral_histogram, neighbour_masses, spacing_from_histogram
-from navigator.perception.tracking import scan_near
-from navigator.perception.triangle_scan import RowLine
-from navigator.robot.protocols import CameraFrame, Pose2D, VelocityCommand, wrap_angle
+from navigator.robot.protocols import CameraFrame, Pose2D, VelocityCommand
+
+__all__ = ["FieldNavigationConfig", "FieldNavigator", "FieldOutput", "FieldStatus", "Outcome", "RowPrior", "RowView", "opposite"]
 
 
 class Similarity(Protocol):
@@ -81,42 +83,19 @@ class FieldNavigationConfig:
     orientation: OrientationConfig = field(default_factory=OrientationConfig)  # O_F around a row TSM did not choose
 
 
-@dataclass(frozen=True)
-class RowView:
-    """The central row of one frame as the behaviour trusts it."""
-
-    line: RowLine  # image pixels
-    mask_line: RowLine | None  # the same in the mask's pixels
-    eor_y: float | None  # EOR line, image pixels
-    source: str  # "tsm" (this frame's TSM), "tracked" (searched near the last line) or "expected" (near the row line)
-    width: int
-    height: int
-
-
-@dataclass(frozen=True)
-class RowPrior:
-    """Where a row is expected before it has been seen: the line the switch aimed at (parallel to
-    the last row, d_r across), or for the first row the robot's own centre line. Until the row's
-    own samples replace it, only a row within ``gate_m`` across and ``gate_deg`` in direction of
-    it is taken as this row."""
-
-    heading: float  # rad, odometry frame
-    point: tuple[float, float]  # a point on the line, odometry frame
-    gate_m: float
-    gate_deg: float
-
-
-def opposite(side: str) -> str:
-    return {"left": "right", "right": "left"}[side]
+class Outcome(str, Enum):
+    DONE = "done"
+    FAILED = "failed"
 
 
 @dataclass
 class FieldStatus:
     """What the automation reports each step (the navigator folds it into its state)."""
 
-    behaviour: str = "row_following"  # row_following, row_switching, done, failed
+    behaviour: Behaviour = Behaviour.ROW_FOLLOWING
     fsm_state: str | None = None
     row_index: int = 0
+    rows_done: int = 0
     direction: str | None = None  # the next turn
     direction_source: str | None = None  # "O_F" or "user"
     eor_distance: float | None = None
@@ -136,8 +115,16 @@ class FieldStatus:
 class FieldOutput:
     cmd: VelocityCommand
     needs_frame: bool
-    events: list[str]
-    outcome: str | None = None  # None while running, "done" or "failed: <cause>"
+    events: list[Event]
+    rows_done: int = 0  # rows covered so far in this run
+    outcome: Outcome | None = None  # None while running
+    failure: str | None = None  # why it failed
+
+    @property
+    def warning(self) -> str | None:
+        """This step's latest warning for the operator."""
+        warnings = [e.text for e in self.events if isinstance(e, OperatorWarning)]
+        return warnings[-1] if warnings else None
 
 
 class FieldNavigator:
@@ -150,404 +137,247 @@ class FieldNavigator:
     ) -> None:
         if config.initial_turn not in ("auto", "left", "right"):
             raise ValueError("initial_turn must be auto, left or right")
-        self.k = intrinsics
-        self.mount = mount
-        self.config = config
+        c = self.config = config
+        self.ground = GroundView(intrinsics, mount)
         if similarity is None:
             from navigator.perception.similarity import SiftSimilarity
 
             similarity = SiftSimilarity()
         self.similarity = similarity
-        self.follower = RowFollower(config.follow)
+        self.follower = RowFollower(c.follow)
         self.status = FieldStatus()
-        self.switcher: RowSwitcher | None = None
-        self.switches: list[RowSwitcher] = []
-        self.outcome: str | None = None
-        self.first_side: str | None = None if config.initial_turn == "auto" else config.initial_turn
+        self.switching = SwitchSupervisor(c.switch, c.reentry_gate, c.row_prior_heading_gate_deg)
+        self.row_line = RowLineEstimate(c.row_estimate_frames, c.row_prior_frames, c.row_gate, c.row_heading_gate_deg)
+        self.eor = EorVote(c.eor_window, c.eor_confirm, c.eor_tolerance, c.gap_margin, c.doubt_travel)
+        self.gap = GapWatch(c.gap_travel)
+        self.beside = RowsBeside()
+        self.turn_vote = self._new_turn_vote()
+        self.outcome: Outcome | None = None
+        self.failure: str | None = None
+        self.first_side: str | None = None if c.initial_turn == "auto" else c.initial_turn
         if self.first_side:
             self.status.direction, self.status.direction_source = self.first_side, "user"
         self.row_start: tuple[float, float] | None = None
-        self.cross_scales: list[float] = []  # true/odometry crossing ratio of each switch, from the row seen in G
-        self._g_shortfall: list[float] = []
         self.row_length: float | None = None
-        self._spacing_hist: np.ndarray | None = None  # summed over the rows followed: the rows beside them
-        bottom = mount.ground_point(intrinsics, (intrinsics.width - 1) / 2, intrinsics.height - 1)
-        self.bottom_view = bottom[0] if bottom else 1.0
-        self._new_row(None)
+        self.bottom_view = self.ground.bottom_view()
+        self._gate_reported = False  # this row's "not taken" told once
 
-    # -- per-row bookkeeping ---------------------------------------------------------------
-    def _new_row(self, prior: RowPrior | None) -> None:
-        self._row_samples: deque[tuple[float, float, float]] = deque(maxlen=self.config.row_estimate_frames)
-        self._eor: deque[float | None] = deque(maxlen=self.config.eor_window)
-        self._doubt_since: float | None = None
-        self._turn_votes = {"left": 0, "right": 0, "none": 0}
-        self._frames_with_row = 0
-        self._row_hist: np.ndarray | None = None  # this row's lateral histogram: the rows beside it
-        self._gap_since: float | None = None
-        self._neighbour_along: float | None = None  # where, in a gap, a row beside this one was last in view
-        self._neighbour_seen = False
-        self._gate_reported = False
-        self._row_prior = prior
-        self.follower.reset()
+    # -- the parts, for callers that look in ---------------------------------------------------
+    @property
+    def switcher(self) -> RowSwitcher | None:
+        return self.switching.switcher
 
-    def on_resume(self, pose: Pose2D | None = None) -> None:
-        """After a takeover the robot may have moved: row following picks the row up afresh
-        (the row line is where the operator left the robot, as at a start) and the EOR vote
-        starts over; a manoeuvre continues from its state."""
-        if pose is not None and self.switcher is None:
-            c = self.config
-            self._row_samples.clear()
-            self._row_prior = RowPrior(pose.yaw, (pose.x, pose.y), c.start_gate, c.start_heading_gate_deg)
-        self.follower.reset()
-        self._eor.clear()
-        self._doubt_since = None
-        self._gap_since = self._neighbour_along = None
+    @property
+    def switches(self) -> list[RowSwitcher]:
+        return self.switching.switches
+
+    @property
+    def row_spacing(self) -> float | None:
+        """The row spacing seen beside the rows followed so far (m), or None."""
+        return self.beside.spacing
+
+    def planned_path(self, pose: Pose2D) -> list[tuple[float, float]]:
+        """The switch's manoeuvre still ahead (odometry frame); empty while following a row."""
+        sw = self.switcher
+        return sw.planned_path(pose) if sw is not None else []
 
     def side_for_row(self, row_index: int) -> str | None:
         if self.first_side is None:
             return None
         return self.first_side if row_index % 2 == 0 else opposite(self.first_side)
 
-    # -- geometry from the image ------------------------------------------------------------
-    def _row_frame(self) -> tuple[float, tuple[float, float]] | None:
-        """(row heading, a point on the row line) from the recent row-pose samples; early in a
-        row, the line the switch aimed at (parallel to the last row, d_r across)."""
-        if len(self._row_samples) < self.config.row_prior_frames and self._row_prior is not None:
-            return self._row_prior.heading, self._row_prior.point
-        if not self._row_samples:
-            return None
-        s = np.array(self._row_samples)
-        ref = s[-1, 0]
-        headings = ref + np.array([wrap_angle(h - ref) for h in s[:, 0]])
-        h = wrap_angle(float(np.median(headings)))
-        # the line's position: the median of the samples across it (a TSM line drifting towards a
-        # neighbouring row moves one sample at a time and cannot drag the median along quickly)
-        nx, ny = -math.sin(h), math.cos(h)
-        across = float(np.median(s[:, 1] * nx + s[:, 2] * ny))
-        last_across = float(s[-1, 1] * nx + s[-1, 2] * ny)
-        shift = across - last_across
-        return h, (float(s[-1, 1] + shift * nx), float(s[-1, 2] + shift * ny))
-
-    def _row_gate(self) -> tuple[float, float]:
-        """How far (m) from the row line, and how far turned from it (rad), a row may lie and
-        still be this row. While the line is still the one the switch aimed at, its place is a
-        guess (d_r and the turns carry errors) but its direction is good (rows are parallel): the
-        gate is as wide as the re-entry gate across and narrow in angle. Once the row's own
-        samples carry the line, it is narrow across and follows the row's bends in angle."""
+    # -- per-row bookkeeping ---------------------------------------------------------------
+    def _new_turn_vote(self) -> TurnVote:
         c = self.config
-        if self._row_prior is not None and len(self._row_samples) < c.row_prior_frames:
-            return max(c.row_gate, self._row_prior.gate_m), math.radians(self._row_prior.gate_deg)
-        return c.row_gate, math.radians(c.row_heading_gate_deg)
+        return TurnVote(c.vote_min_frames, c.first_vote_share, c.vote_share)
+
+    def start_row(self, prior: RowPrior | None, start: tuple[float, float] | None = None) -> None:
+        """A new row begins (at ``start``, where the last one ended), expected on ``prior``."""
+        self.row_line.restart(prior)
+        self.eor.reset()
+        self.turn_vote = self._new_turn_vote()
+        self.beside.new_row()
+        self.gap.reset()
+        self.gap.new_frame()
+        self._gate_reported = False
+        self.follower.reset()
+        if start is not None:
+            self.row_start = start
+
+    def on_resume(self, pose: Pose2D | None = None) -> None:
+        """After a takeover the robot may have moved: row following picks the row up afresh
+        (the row line is where the operator left the robot, as at a start) and the EOR vote
+        starts over; a manoeuvre continues from its state."""
+        if pose is not None and not self.switching.active:
+            c = self.config
+            self.row_line.restart_at(RowPrior(pose.yaw, (pose.x, pose.y), c.start_gate, c.start_heading_gate_deg))
+        self.follower.reset()
+        self.eor.reset()
+        self.gap.reset()
 
     def _along(self, p: Pose2D, heading: float) -> float:
         if self.row_start is None:
             return 0.0
-        return (p.x - self.row_start[0]) * math.cos(heading) + (p.y - self.row_start[1]) * math.sin(heading)
+        return Line2D(heading, self.row_start).along(p)
 
-    def _row_view(self, det: Detection | None) -> RowView | None:
-        """This frame's row if it is plausibly the row being followed: TSM's line, or when
-        TSM jumped to a neighbour, the best line near the tracked one (with its own EOR)."""
-        if det is None:
-            return None
-        f = self.follower
-        if f.plausible(det.line):
-            return RowView(det.line, det.mask_line, det.eor_y, "tsm", det.width, det.height)
-        if not f.tracking or det.mask is None or f.last_line is None:
-            return None
-        mh, mw = det.mask.shape[:2]
-        sx, sy = mw / det.width, mh / det.height
-        prior = f.last_line.scaled(sx, sy, mw, mh)
-        ml = scan_near(det.mask, prior.top_x, prior.bottom_x)
-        if not ml.found:
-            return None
-        line = ml.scaled(1 / sx, 1 / sy, det.width, det.height)
-        if not f.plausible(line):
-            return None
-        eor = end_of_row(det.mask, ml)
-        eor_y = eor.scaled(1 / sy).y if eor.found else None
-        return RowView(line, ml, eor_y, "tracked", det.width, det.height)
+    # -- the step ----------------------------------------------------------------------------
+    def step(self, dt: float, pose: Pose2D, frame: CameraFrame | None, det: Detection | None) -> FieldOutput:
+        if self.outcome is not None:
+            return self._output(VelocityCommand.stop(), False, [])
+        if self.switching.active:
+            return self._step_switching(dt, pose, frame, det, [])
+        return self._step_following(dt, pose, frame, det)
 
-    def _scan_expected(self, pose: Pose2D, det: Detection | None, frame_row) -> RowView | None:
-        """The row searched in the mask near where the row line being followed should appear:
-        for frames where TSM found nothing or chose a neighbour (a sparse row beside a dense
-        one, a row's start in a gap), the row on the line is taken if the mask shows it."""
-        if det is None or det.mask is None or frame_row is None:
-            return None
-        h, pt = frame_row
-        lat = (pose.x - pt[0]) * -math.sin(h) + (pose.y - pt[1]) * math.cos(h)
-        mh, mw = det.mask.shape[:2]
-        expected = image_line_from_row_pose(self.k.scaled(mw, mh), self.mount, wrap_angle(pose.yaw - h), lat)
-        if expected is None:
-            return None
-        ml = scan_near(det.mask, *expected)
-        if not ml.found:
-            return None
-        line = ml.scaled(det.width / mw, det.height / mh, det.width, det.height)
-        if not self.follower.plausible(line):
-            return None
-        eor = end_of_row(det.mask, ml)
-        eor_y = eor.scaled(det.height / mh).y if eor.found else None
-        return RowView(line, ml, eor_y, "expected", det.width, det.height)
+    def _output(self, cmd: VelocityCommand, needs_frame: bool, events: list[Event]) -> FieldOutput:
+        return FieldOutput(cmd, needs_frame, events, self.status.rows_done, self.outcome, self.failure)
 
-    def _gate(self, pose: Pose2D, view: RowView | None, frame_row, events: list[str]) -> RowView | None:
+    def _gate(self, pose: Pose2D, view: RowView | None, line: Line2D | None, events: list[Event]) -> RowView | None:
         """The view if it lies on the row line being followed (across and in direction), else None."""
-        if view is None or frame_row is None:
+        if view is None or line is None:
             return view
-        off, turned = self._offset_from_line(pose, view, frame_row)
-        gate_m, gate_rad = self._row_gate()
-        if off is not None and (abs(off) > gate_m or abs(turned) > gate_rad):
-            c = self.config
-            if abs(turned) <= gate_rad and c.neighbour_range[0] <= abs(off) <= c.neighbour_range[1]:
-                self._neighbour_seen = True  # a row parallel to this one, beside it: still inside the field
+        off = offset_from_line(pose, line, self.ground.row_pose(view))
+        gate_m, gate_rad = self.row_line.gate()
+        if off.across is not None and (abs(off.across) > gate_m or abs(off.turned) > gate_rad):
+            lo, hi = self.config.neighbour_range
+            if abs(off.turned) <= gate_rad and lo <= abs(off.across) <= hi:
+                self.gap.saw_neighbour()
             # entering a row or across a gap only the row on the line may be picked up, not a
             # neighbour, nor a line slanted across the rows (TSM pivoting on a gap's edge)
-            if self._gap_since is None and not self._gate_reported:
-                events.append(
-                    f"the row in view is {off:+.2f} m, {math.degrees(turned):+.0f} deg off the row line: not taken (a neighbour?)"
-                )
+            if not self.gap.open and not self._gate_reported:
+                deg = math.degrees(off.turned)
+                events.append(Event(f"the row in view is {off.across:+.2f} m, {deg:+.0f} deg off the row line: not taken (a neighbour?)"))
                 self._gate_reported = True
             return None
         return view
 
-    def _add_spacing_sample(self, det: Detection | None, view: RowView) -> None:
-        if det is None or det.mask is None or view.mask_line is None or view.source != "tsm":
+    def _observe(self, pose: Pose2D, frame: CameraFrame | None, det: Detection | None, view: RowView) -> None:
+        """A frame with the row: the row line's sample, the rows beside it, O_F's vote around it."""
+        st = self.status
+        seen = self.ground.row_pose(view)
+        if seen is not None:
+            st.lateral_m, st.heading_error_deg = seen.lateral_offset, math.degrees(seen.heading_error)
+            self.row_line.observe(pose, seen)
+        if det is None:
             return
-        mh, mw = det.mask.shape[:2]
-        hist = lateral_histogram(det.mask, self.k.scaled(mw, mh), self.mount, view.mask_line)
-        if hist is not None:
-            self._spacing_hist = hist if self._spacing_hist is None else self._spacing_hist + hist
-            self._row_hist = hist if self._row_hist is None else self._row_hist + hist
-
-    @property
-    def row_spacing(self) -> float | None:
-        """The row spacing seen beside the rows followed so far (m), or None."""
-        return None if self._spacing_hist is None else spacing_from_histogram(self._spacing_hist)
+        if det.mask is not None and view.mask_line is not None and view.source == "tsm":
+            hist = det.lateral_histogram(view.mask_line, self.ground.k, self.ground.mount)
+            if hist is not None:
+                self.beside.add(hist)
+        turn = None
+        if view.source == "tsm":
+            turn = det.turn.turn
+        elif det.mask is not None and view.mask_line is not None:  # O_F around a neighbour says nothing
+            turn = det.turn_around(view.mask_line, self.config.orientation, frame.rgb if frame is not None else None).turn
+        if turn is not None:
+            self.turn_vote.add(turn)
 
     def _rows_resume(self, det: Detection | None, view: RowView) -> bool:
         """Do rows go on beyond this frame's EOR line (a gap across several rows, not a headland)?"""
         if det is None or det.mask is None or view.eor_y is None:
             return False
-        mh = det.mask.shape[0]
-        above, below = rows_beyond(det.mask, (view.eor_y + 0.5) * mh / det.height - 0.5)
-        c = self.config
-        return above > c.beyond_min and above > c.beyond_ratio * below
-
-    def _turn_around(self, det: Detection | None, frame: CameraFrame | None, view: RowView) -> str | None:
-        """O_F's vote around the row being followed: the detection's own where TSM found this row,
-        else computed afresh around the line found near it (O_F around a neighbour says nothing)."""
-        if det is None:
-            return None
-        if view.source == "tsm":
-            return det.turn.turn
-        if det.mask is None or view.mask_line is None:
-            return None
-        return turning_direction(det.mask, view.mask_line, self.config.orientation, frame.rgb if frame is not None else None).turn
-
-    def _observe_row(self, pose: Pose2D, view: RowView) -> None:
-        ln = view.line
-        rp = row_pose_from_image_line(self.k.scaled(view.width, view.height), self.mount, ln.top_x, ln.bottom_x)
-        if rp is None:
-            return
-        self.status.lateral_m, self.status.heading_error_deg = rp.lateral_offset, math.degrees(rp.heading_error)
-        heading = wrap_angle(pose.yaw - rp.heading_error)
-        nx, ny = -math.sin(heading), math.cos(heading)
-        self._row_samples.append((heading, pose.x - rp.lateral_offset * nx, pose.y - rp.lateral_offset * ny))
-
-    def _eor_distance(self, view: RowView) -> float | None:
-        if view.eor_y is None:
-            return None
-        k = self.k.scaled(view.width, view.height)
-        g = self.mount.ground_point(k, view.line.x_at(view.eor_y), view.eor_y)
-        return None if g is None else g[0]
-
-    # -- the step ----------------------------------------------------------------------------
-    def step(self, dt: float, pose: Pose2D, frame: CameraFrame | None, det: Detection | None) -> FieldOutput:
-        if self.outcome is not None:
-            return FieldOutput(VelocityCommand.stop(), False, [], self.outcome)
-        if self.switcher is not None:
-            return self._step_switching(dt, pose, frame, det)
-        return self._step_following(dt, pose, frame, det)
+        above, below = det.rows_beyond(view.eor_y)
+        return above > self.config.beyond_min and above > self.config.beyond_ratio * below
 
     def _step_following(self, dt: float, pose: Pose2D, frame: CameraFrame | None, det: Detection | None) -> FieldOutput:
         c, st = self.config, self.status
-        st.behaviour, st.fsm_state = "row_following", None
-        events: list[str] = []
+        st.behaviour, st.fsm_state = Behaviour.ROW_FOLLOWING, None
+        events: list[Event] = []
         if self.row_start is None:
             self.row_start = (pose.x, pose.y)
-            if st.row_index == 0 and self._row_prior is None:
+            if st.row_index == 0 and self.row_line.prior is None:
                 # the robot is set down at the start of the first row, roughly along it: until the
                 # row is seen, a row far to the side of the robot or across its heading is a neighbour
-                self._row_prior = RowPrior(pose.yaw, (pose.x, pose.y), c.start_gate, c.start_heading_gate_deg)
-        prior_frame = self._row_frame()
-        self._neighbour_seen = False
-        view = self._gate(pose, self._row_view(det), prior_frame, events)
+                self.row_line.prior = RowPrior(pose.yaw, (pose.x, pose.y), c.start_gate, c.start_heading_gate_deg)
+        prior_line = self.row_line.line()
+        self.gap.new_frame()
+        view = self._gate(pose, tsm_or_tracked(self.follower, det), prior_line, events)
         if view is None:
-            view = self._gate(pose, self._scan_expected(pose, det, prior_frame), prior_frame, events)
+            view = self._gate(pose, on_expected_line(self.follower, self.ground, pose, det, prior_line), prior_line, events)
         st.view = view
         st.lateral_m = st.heading_error_deg = None
-        line = view.line if view is not None else None
         if view is not None:
-            self._observe_row(pose, view)
-            self._add_spacing_sample(det, view)
-            turn = self._turn_around(det, frame, view)
-            if turn is not None:
-                self._frames_with_row += 1
-                self._turn_votes[turn] = self._turn_votes.get(turn, 0) + 1
-        st.votes = dict(self._turn_votes)
-        frame_row = self._row_frame()
-        heading = frame_row[0] if frame_row else pose.yaw
+            self._observe(pose, frame, det, view)
+        st.votes = dict(self.turn_vote.votes)
+        line = self.row_line.line()
+        heading = line.heading if line else pose.yaw
         along = self._along(pose, heading)
         # end of row: a vote over recent frames of where on the ground the row ends
-        speed = None
-        dist = self._eor_distance(view) if view is not None else None
+        dist = self.ground.eor_distance(view) if view is not None else None
         if dist is not None and self.row_length is None and self._rows_resume(det, view):
             dist = None  # the first row's length is not known to doubt it: the rows beyond say it is a gap
         if det is not None:
-            self._eor.append(None if dist is None else along + dist)
+            self.eor.add(None if dist is None else along + dist)
         st.eor_distance = dist
-        ends = [e for e in self._eor if e is not None]
-        confirmed_end: float | None = None
-        if len(ends) >= c.eor_confirm:
-            med = float(np.median(ends))
-            agree = [e for e in ends if abs(e - med) <= c.eor_tolerance]
-            if len(agree) >= c.eor_confirm:
-                confirmed_end = float(np.median(agree))
-        st.eor_doubted = False
-        if confirmed_end is not None and self.row_length is not None and confirmed_end < self.row_length * (1 - c.gap_margin):
-            st.eor_doubted = True
-            if self._doubt_since is None:
-                self._doubt_since = along
-                events.append(f"EOR {confirmed_end - along:.1f} m ahead doubted: rows are {self.row_length:.1f} m (a gap?)")
-            speed = c.doubt_speed
-            if along - self._doubt_since < c.doubt_travel:
-                confirmed_end = None
-        elif confirmed_end is None and self._doubt_since is not None:
-            self._doubt_since = None
-            events.append("the doubted EOR was a gap: row goes on")
-        out = self.follower.update(line, dt, speed)
+        verdict = self.eor.verdict(along, self.row_length)
+        events.extend(verdict.events)
+        st.eor_doubted = verdict.doubted
+        out = self.follower.update(view.line if view is not None else None, dt, c.doubt_speed if verdict.doubted else None)
         st.follow_status = out.status
-        if confirmed_end is not None and confirmed_end - along <= c.eor_trigger:
-            return self._start_switch(pose, frame, det, view, confirmed_end, heading, frame_row, events)
+        if verdict.end is not None and verdict.end - along <= c.eor_trigger:
+            return self._start_switch(pose, frame, det, view, verdict.end, heading, line, events)
         if out.status == "tracking":
-            if self._gap_since is not None:
-                events.append(f"row found again after {along - self._gap_since:.1f} m")
-            self._gap_since = self._neighbour_along = None
-            return FieldOutput(out.cmd, True, events)
-        if prior_frame is not None and out.status == "holding":
+            gap = self.gap.close(along)
+            if gap is not None:
+                events.append(Event(f"row found again after {gap:.1f} m"))
+            return self._output(out.cmd, True, events)
+        if prior_line is not None and out.status == "holding":
             # a frame or two without the row: steer along the row line, not on a stale command
-            h, pt = prior_frame
-            lat = (pose.x - pt[0]) * -math.sin(h) + (pose.y - pt[1]) * math.cos(h)
-            cmd = hold_line_command(pose, h, lat, out.cmd.linear, c.switch.heading_gain, c.switch.lateral_gain)
-            return FieldOutput(cmd, True, events)
-        if prior_frame is not None and out.status in ("slowing", "lost"):
-            # no row in view: a gap, as far as we know; drive on along the row line, slowly, looking
-            if self._gap_since is None:
-                self._gap_since = along
-                events.append(f"no row in view {along:.1f} m into row {st.row_index + 1}: driving on along it (a gap?)")
-            if self._neighbour_seen:
-                self._neighbour_along = along
-            # the rows beside this one go on: a gap in this row, however long, not the field's end
-            since = self._gap_since if self._neighbour_along is None else max(self._gap_since, self._neighbour_along)
-            reach = c.gap_travel if self.row_length is None else max(c.gap_travel, self.row_length + 1.0 - since)
-            if self.row_length is not None and along >= self.row_length - 0.5 * c.eor_trigger:
-                # the row should end about here and no end is in view: the end of the row by odometry
-                events.append(f"no row in view near the known row end ({self.row_length:.1f} m): end of row by odometry")
-                return self._start_switch(pose, frame, det, None, self.row_length, prior_frame[0], prior_frame, events)
-            if along - since <= reach:
-                h, pt = prior_frame
-                lat = (pose.x - pt[0]) * -math.sin(h) + (pose.y - pt[1]) * math.cos(h)
-                cmd = hold_line_command(pose, h, lat, c.doubt_speed, c.switch.heading_gain, c.switch.lateral_gain)
-                return FieldOutput(cmd, True, events)
-            return self._fail(
-                f"row lost: no row in view for {along - self._gap_since:.1f} m, {along:.1f} m into row {st.row_index + 1}", events
-            )
+            return self._output(self._hold(pose, prior_line, out.cmd.linear), True, events)
+        if prior_line is not None and out.status in ("slowing", "lost"):
+            return self._drive_through_gap(pose, frame, det, along, prior_line, events)
         if out.status == "lost":
-            return self._fail(f"row lost at {along:.1f} m into row {self.status.row_index + 1}", events)
-        return FieldOutput(out.cmd, True, events)
+            return self._fail(f"row lost at {along:.1f} m into row {st.row_index + 1}", events)
+        return self._output(out.cmd, True, events)
 
-    def _offset_from_line(self, pose: Pose2D, view: RowView, frame_row) -> tuple[float | None, float]:
-        """How far (m) the row in view lies from the row line being followed, and how far (rad)
-        its direction is turned from the line's."""
-        rp = row_pose_from_image_line(self.k.scaled(view.width, view.height), self.mount, view.line.top_x, view.line.bottom_x)
-        if rp is None:
-            return None, 0.0
-        h, pt = frame_row
-        lat = (pose.x - pt[0]) * -math.sin(h) + (pose.y - pt[1]) * math.cos(h)
-        return lat - rp.lateral_offset * math.cos(pose.yaw - h), wrap_angle(pose.yaw - rp.heading_error - h)
+    def _drive_through_gap(self, pose, frame, det, along: float, line: Line2D, events: list[Event]) -> FieldOutput:
+        """No row in view: a gap, as far as we know; drive on along the row line, slowly, looking."""
+        c, st = self.config, self.status
+        gap = self.gap.update(along, self.row_length)
+        if gap.started:
+            events.append(Event(f"no row in view {along:.1f} m into row {st.row_index + 1}: driving on along it (a gap?)"))
+        if self.row_length is not None and along >= self.row_length - 0.5 * c.eor_trigger:
+            # the row should end about here and no end is in view: the end of the row by odometry
+            events.append(Event(f"no row in view near the known row end ({self.row_length:.1f} m): end of row by odometry"))
+            return self._start_switch(pose, frame, det, None, self.row_length, line.heading, line, events)
+        if gap.within_reach:
+            return self._output(self._hold(pose, line, c.doubt_speed), True, events)
+        return self._fail(f"row lost: no row in view for {gap.driven:.1f} m, {along:.1f} m into row {st.row_index + 1}", events)
 
-    def _decide_direction(self) -> str | None:
-        """The first row starts at a field edge (the paper's assumption): the side O_F names on
-        enough frames, with the other side named on at most a quarter as many, wins. Shadows and
-        weeds make O_F fall short of the threshold on many edge frames, so "none" frames do not
-        vote against it; in the middle of the field O_F names a side on almost no frame."""
-        v, c = self._turn_votes, self.config
-        n = max(1, self._frames_with_row)
-        for side in ("left", "right"):
-            if v.get(side, 0) >= max(c.vote_min_frames, c.first_vote_share * n) and v.get(opposite(side), 0) <= v.get(side, 0) / 4:
-                return side
-        return None
+    def _hold(self, pose: Pose2D, line: Line2D, v: float) -> VelocityCommand:
+        sc = self.config.switch
+        return hold_line_command(pose, line.heading, line.lateral(pose), v, sc.heading_gain, sc.lateral_gain)
 
     def _is_last_row(self, side: str) -> bool:
         c, idx = self.config, self.status.row_index
         if c.rows is not None:
             return idx >= c.rows - 1
-        if idx == 0:
-            return False
-        # the edge is on the side the robot would turn to: O_F says turn the other way
-        n = max(1, self._frames_with_row)
-        edge_votes = self._turn_votes.get(opposite(side), 0)
-        return edge_votes >= max(c.vote_min_frames, c.vote_share * n)
+        # the first row starts at an edge and turns away from it; later, the edge on the turn side
+        return idx > 0 and self.turn_vote.edge_on(side)
 
-    def _last_row_evidence(self, side: str) -> list[str]:
-        """Why O_F made this row the last, for the operator, and a warning when a row was seen
-        beside it on the edge side over part of it: a field's outermost row with most of its
-        plants missing looks like the field's edge to O_F (a real verge's boundary, which the
-        network marks as a row, can look like such a row too, so this only informs)."""
-        n, edge = max(1, self._frames_with_row), self._turn_votes.get(opposite(side), 0)
-        out = [f"row {self.status.row_index + 1} is the last: O_F saw the field edge on the {side} on {edge}/{n} frames"]
-        spacing = self.row_spacing
-        if self._row_hist is not None and spacing is not None:
-            left, right = neighbour_masses(self._row_hist, spacing)
-            edge_side, other = (left, right) if side == "left" else (right, left)
-            if other > 0 and edge_side >= self.config.beyond_last_share * other:
-                out.append(
-                    f"warning: a row {spacing:.2f} m to the {side} was in view over part of this row ({edge_side / other:.0%} as much as "
-                    f"the row on the {opposite(side)}): if it is a row with gaps, give the number of rows to cover it (--rows)"
-                )
-        return out
-
-    def _start_switch(self, pose, frame, det, view, end_along, heading, frame_row, events) -> FieldOutput:
+    def _start_switch(self, pose, frame, det, view: RowView | None, end_along: float, heading: float, line: Line2D | None, events):
         st, c = self.status, self.config
         if self.first_side is None:
-            self.first_side = self._decide_direction()
+            self.first_side = self.turn_vote.first_turn()
+            v = self.turn_vote.votes
             if self.first_side is None:
-                v = self._turn_votes
                 return self._fail(
                     f"turn direction unknown: O_F saw no field edge in the first row (left {v.get('left', 0)}, "
                     f"right {v.get('right', 0)}, none {v.get('none', 0)} frames); give the direction",
                     events,
                 )
             st.direction_source = "O_F"
-            events.append(f"initial turn {self.first_side} (O_F, {self._turn_votes[self.first_side]}/{self._frames_with_row} frames)")
+            events.append(Event(f"initial turn {self.first_side} (O_F, {v[self.first_side]}/{self.turn_vote.frames} frames)"))
         side = self.side_for_row(st.row_index)
         assert side is not None
         finish = self._is_last_row(side)
         if finish and c.rows is None:
-            events.extend(self._last_row_evidence(side))
+            events.extend(last_row_evidence(st.row_index, side, self.turn_vote, self.beside, c.beyond_last_share))
         if self.row_length is None:
-            self.row_length = end_along
-            st.row_length = end_along
-        origin = frame_row[1] if frame_row else (pose.x, pose.y)
+            self.row_length = st.row_length = end_along
         # along-row coordinates of the switch are measured from the row-line point nearest the start line
-        start = self.row_start or (pose.x, pose.y)
-        u = (math.cos(heading), math.sin(heading))
-        lat_start = (start[0] - origin[0]) * u[0] + (start[1] - origin[1]) * u[1]
-        origin = (origin[0] + lat_start * u[0], origin[1] + lat_start * u[1])
+        through = Line2D(heading, line.point if line else (pose.x, pose.y))
+        origin = through.at(through.along(self.row_start or (pose.x, pose.y)))
         spacing = self.row_spacing
-        prior = [s.d_r for s in self.switches if s.d_r is not None and s.state is RowSwitchState.DONE]
-        if spacing is not None:
-            # an earlier switch that took the row beyond a gap (before the spacing was known) must not teach the rest
-            prior = [d for d in prior if abs(d - spacing) <= c.switch.dr_spacing_tolerance * spacing]
         reference = frame is not None and view is not None and view.eor_y is not None
         if reference:
             self.similarity.set_reference(frame.rgb, view.eor_y * frame.rgb.shape[0] / view.height)
@@ -558,129 +388,95 @@ class FieldNavigator:
             eor_along=end_along,
             bottom_view=self.bottom_view,
             finish=finish,
-            fallback_dr=float(np.median(prior)) if prior else None,
+            fallback_dr=self.switching.fallback_dr(spacing),
             spacing=spacing,
             reference=reference,
-            cross_scale=float(np.clip(np.median(self.cross_scales), 0.8, 1.3)) if self.cross_scales else 1.0,
+            cross_scale=self.switching.cross_scale(),
         )
-        self.switcher = RowSwitcher(plan, c.switch)
-        self._switch_eor: list[float] = []
-        self._g_gate_reported = False
+        self.switching.begin(plan)
         dist = end_along - self._along(pose, heading)
         apart = f" (rows {spacing:.2f} m apart)" if spacing is not None and not finish else ""
-        events.append(f"EOR at {dist:.1f} m: {'last row' if finish else 'switching ' + side}{apart}")
+        events.append(Event(f"EOR at {dist:.1f} m: {'last row' if finish else 'switching ' + side}{apart}"))
         st.direction = side
         return self._step_switching(0.0, pose, frame, det, events, view)
 
     def _reentry_odom(self, pose: Pose2D, frame: CameraFrame | None, det: Detection | None, view: RowView | None, side: str):
-        st = self.status
+        """R of this frame in the odometry frame (and its pixel in the status), or None."""
         if frame is None or det is None or det.mask is None or view is None or view.mask_line is None or view.eor_y is None:
             return None
-        mh, mw = det.mask.shape[:2]
-        eor_mask = (view.eor_y + 0.5) * mh / det.height - 0.5
-        r = reentry_point(det.mask, view.mask_line, eor_mask, side, frame.depth, frame.intrinsics)
+        r = det.reentry(view.mask_line, view.eor_y, side, frame.depth, frame.intrinsics)
         if not r.found or r.point_3d is None:
             return None
-        st.reentry_px = ((r.x + 0.5) * det.width / mw - 0.5, (r.y + 0.5) * det.height / mh - 0.5)
-        fx, fy, _ = self.mount.to_robot(r.point_3d)
+        self.status.reentry_px = det.point_to_image(r.x, r.y)
+        fx, fy, _ = self.ground.mount.to_robot(r.point_3d)
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
         return (pose.x + c * fx - s * fy, pose.y + s * fx + c * fy)
 
-    @staticmethod
-    def _target_line(sw: RowSwitcher) -> tuple[float, tuple[float, float]]:
-        """The next row's line, as a row frame: the last row's direction reversed, d_r across."""
-        assert sw.d_r is not None
-        h, (ox, oy), d = sw.plan.row_heading, sw.plan.origin, sw.sign * sw.d_r
-        return wrap_angle(h + math.pi), (ox - d * math.sin(h), oy + d * math.cos(h))
-
-    def _step_switching(self, dt, pose, frame, det, events: list[str] | None = None, view: RowView | None = None) -> FieldOutput:
-        sw, st = self.switcher, self.status
+    def _step_switching(self, dt, pose, frame, det, events: list[Event], view: RowView | None = None) -> FieldOutput:
+        sw, st, S = self.switcher, self.status, RowSwitchState
         assert sw is not None
-        events = events or []
-        st.behaviour = "row_switching"
+        st.behaviour = Behaviour.ROW_SWITCHING
         if view is None:
-            view = self._row_view(det)
-        if view is not None and sw.state is RowSwitchState.G_REENTER and sw.d_r is not None:
-            # only the next row may pull the robot in: not a neighbour seen across a gap in it, nor
-            # a line slanted across the rows (TSM joining a neighbour to the row's first plants)
-            off, turned = self._offset_from_line(pose, view, self._target_line(sw))
-            gate_rad = math.radians(self.config.row_prior_heading_gate_deg)
-            if off is not None and (abs(off) > self.config.reentry_gate * sw.d_r or abs(turned) > gate_rad):
-                if not self._g_gate_reported:
-                    deg = math.degrees(turned)
-                    events.append(f"re-entry: the row in view is {off:+.2f} m, {deg:+.0f} deg off the next row: driving on towards it")
-                    self._g_gate_reported = True
-                view = None
+            view = tsm_or_tracked(self.follower, det)
+        if view is not None and sw.state is S.G_REENTER:
+            passes, note = self.switching.passes_reentry_gate(self.switching.reentry_offset(pose, self.ground.row_pose(view)))
+            if note is not None:
+                events.append(note)
+            view = view if passes else None
         st.view = view
         st.lateral_m = st.heading_error_deg = st.eor_distance = None
-        row_found = view is not None
         steer = None
-        if sw.state in (RowSwitchState.A_EOR_DETECTED, RowSwitchState.B_EXIT_ROW, RowSwitchState.G_REENTER) and det is not None:
-            if dt > 0:
-                fo = self.follower.update(view.line if view else None, dt, self.config.switch.exit_speed)
-                steer = fo.cmd.angular if fo.status == "tracking" else None
+        if sw.state in (S.A_EOR_DETECTED, S.B_EXIT_ROW, S.G_REENTER) and det is not None and dt > 0:
+            fo = self.follower.update(view.line if view else None, dt, self.config.switch.exit_speed)
+            steer = fo.cmd.angular if fo.status == "tracking" else None
         reentry = self._reentry_odom(pose, frame, det, view, sw.plan.side) if "reentry" in sw.needs else None
         sim = None
-        if "similarity" in sw.needs and frame is not None and sw.state is RowSwitchState.B_EXIT_ROW:
-            sim = float(self.similarity.score(frame.rgb).score)
-            st.similarity = sim
-        if sw.state in (RowSwitchState.A_EOR_DETECTED, RowSwitchState.B_EXIT_ROW) and view is not None:
-            d = self._eor_distance(view)
-            st.eor_distance = d
+        if "similarity" in sw.needs and frame is not None and sw.state is S.B_EXIT_ROW:
+            sim = st.similarity = float(self.similarity.score(frame.rgb).score)
+        if sw.state in (S.A_EOR_DETECTED, S.B_EXIT_ROW) and view is not None:
+            d = st.eor_distance = self.ground.eor_distance(view)
             if d is not None and self.row_start is not None:
-                self._switch_eor.append(self._along(pose, sw.plan.row_heading) + d)
-                if len(self._switch_eor) >= 3:
-                    sw.refine_eor(float(np.median(self._switch_eor[-5:])))
-        if sw.state is RowSwitchState.G_REENTER and view is not None and len(self._g_shortfall) < 5:
-            # where the next row is, seen from the headland: how far short of it (or past it) E ended
-            rp = row_pose_from_image_line(self.k.scaled(view.width, view.height), self.mount, view.line.top_x, view.line.bottom_x)
-            if rp is not None:
-                self._g_shortfall.append(sw.sign * rp.lateral_offset)
-        before = sw.state
-        out = sw.step(SwitchInput(dt, pose, row_found, steer, reentry, sim))
+                self.switching.look_at_end(self._along(pose, sw.plan.row_heading) + d)
+        if view is not None and self.switching.wants_shortfall():
+            seen = self.ground.row_pose(view)
+            if seen is not None:
+                self.switching.look_at_next_row(seen)
+        result = self.switching.step(SwitchInput(dt, pose, view is not None, steer, reentry, sim))
+        out = result.output
         st.fsm_state = sw.state.value if sw.active else None
         st.d_r = sw.d_r
         if out.event:
-            events.append(out.event)
-        if sw.state is RowSwitchState.G_REENTER and before is not RowSwitchState.G_REENTER:
+            events.append(Event(out.event))
+        if result.entered_g:
             self.follower.reset()
-        if sw.state is RowSwitchState.FAILED:
-            self.switches.append(sw)
-            self.switcher = None
+        if result.ended is None:
+            return self._output(out.cmd, bool(sw.needs & {"frame"}), events)
+        if sw.state is S.FAILED:
             return self._fail(sw.failure or "row switch failed", events)
-        if sw.state is RowSwitchState.DONE:
-            self.switches.append(sw)
-            self.switcher = None
-            if self._g_shortfall and sw.d_r is not None and not sw.plan.finish:
-                target = sw.d_r * sw.plan.cross_scale
-                achieved = target - float(np.median(self._g_shortfall))
-                if achieved > 0.1:
-                    self.cross_scales.append(target / achieved)  # odometry metres per true metre crossed
-            self._g_shortfall = []
-            if sw.plan.finish:
-                self.outcome = "done"
-                st.behaviour, st.fsm_state = "done", None
-                return FieldOutput(VelocityCommand.stop(), False, events + [f"row {st.row_index + 1} done"], "done")
-            events.append(f"row {st.row_index + 1} done")
-            st.row_index += 1
-            # the next row starts on the line where the last one ended, parallel to it, d_r across
-            h = sw.plan.row_heading
-            e = sw.plan.eor_along
-            self.row_start = (sw.plan.origin[0] + e * math.cos(h), sw.plan.origin[1] + e * math.sin(h))
-            prior = None
-            if sw.d_r is not None:
-                nx, ny = -math.sin(h), math.cos(h)
-                d = sw.sign * sw.d_r
-                point = (self.row_start[0] + d * nx, self.row_start[1] + d * ny)
-                gate = self.config.reentry_gate * sw.d_r
-                prior = RowPrior(wrap_angle(h + math.pi), point, gate, self.config.row_prior_heading_gate_deg)
-            self._new_row(prior)
-            st.direction = self.side_for_row(st.row_index)
-            st.behaviour, st.eor_distance, st.similarity, st.reentry_px = "row_following", None, None, None
-            return FieldOutput(out.cmd, True, events)
-        return FieldOutput(out.cmd, bool(sw.needs & {"frame"}), events)
+        return self._row_done(sw, out.cmd, events)
 
-    def _fail(self, cause: str, events: list[str]) -> FieldOutput:
-        self.outcome = f"failed: {cause}"
-        self.status.behaviour = "failed"
-        return FieldOutput(VelocityCommand.stop(), False, events + [cause], self.outcome)
+    def _row_done(self, sw: RowSwitcher, cmd: VelocityCommand, events: list[Event]) -> FieldOutput:
+        st = self.status
+        st.rows_done += 1
+        done = RowDone(f"row {st.row_index + 1} done", st.row_index)
+        if sw.plan.finish:
+            self.outcome = Outcome.DONE
+            st.behaviour, st.fsm_state = Behaviour.DONE, None
+            return self._output(VelocityCommand.stop(), False, [*events, done, FieldComplete("field complete")])
+        events.append(done)
+        st.row_index += 1
+        # the next row starts on the line where the last one ended, parallel to it, d_r across
+        start = sw.row_line.at(sw.plan.eor_along)
+        prior = None
+        if sw.d_r is not None:
+            aimed = Line2D(sw.plan.row_heading, start).shifted(sw.sign * sw.d_r).reversed()
+            prior = RowPrior(aimed.heading, aimed.point, self.config.reentry_gate * sw.d_r, self.config.row_prior_heading_gate_deg)
+        self.start_row(prior, start)
+        st.direction = self.side_for_row(st.row_index)
+        st.behaviour, st.eor_distance, st.similarity, st.reentry_px = Behaviour.ROW_FOLLOWING, None, None, None
+        return self._output(cmd, True, events)
+
+    def _fail(self, cause: str, events: list[Event]) -> FieldOutput:
+        self.outcome, self.failure = Outcome.FAILED, cause
+        self.status.behaviour = Behaviour.FAILED
+        return self._output(VelocityCommand.stop(), False, [*events, Failure(cause)])

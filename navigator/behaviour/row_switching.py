@@ -30,6 +30,7 @@ import math
 from dataclasses import dataclass, field
 from enum import Enum
 
+from navigator.geometry import Line2D
 from navigator.robot.protocols import Pose2D, VelocityCommand, wrap_angle
 
 
@@ -100,6 +101,11 @@ class SwitchPlan:
     spacing: float | None = None  # row spacing seen from inside the rows: a d_r far from it is the row beyond a gap
     cross_scale: float = 1.0  # E drives d_r * this on odometry: the wheels' slip on the headland, learnt from earlier switches
 
+    @property
+    def row_line(self) -> Line2D:
+        """The current row's centre line, in the direction of travel (odometry frame)."""
+        return Line2D(self.row_heading, self.origin)
+
 
 @dataclass(frozen=True)
 class SwitchInput:
@@ -143,17 +149,51 @@ class RowSwitcher:
         self._rows_seen = 0
         self._g_start_along: float | None = None
         self._eor_refined: float | None = None
-        h = plan.row_heading
-        self._u = (math.cos(h), math.sin(h))
-        self._n = (-math.sin(h), math.cos(h))
+        self.row_line = plan.row_line
 
     # -- row frame -------------------------------------------------------------------------
     def along(self, p: Pose2D) -> float:
-        return (p.x - self.plan.origin[0]) * self._u[0] + (p.y - self.plan.origin[1]) * self._u[1]
+        return self.row_line.along(p)
 
     def lateral(self, p: Pose2D) -> float:
         """Signed distance left of the current row's centre line."""
-        return (p.x - self.plan.origin[0]) * self._n[0] + (p.y - self.plan.origin[1]) * self._n[1]
+        return self.row_line.lateral(p)
+
+    @property
+    def target_line(self) -> Line2D | None:
+        """The next row's line, in its direction of travel: the current row's reversed, d_r across."""
+        if self.d_r is None:
+            return None
+        return self.row_line.shifted(self.sign * self.d_r).reversed()
+
+    @property
+    def exit_along(self) -> float:
+        """Where (along the row) C ends: the robot's front at the EOR, then its length and the clearance."""
+        c = self.config
+        return self.eor_along - c.robot_length / 2 + c.robot_length + c.clearance
+
+    def planned_path(self, pose: Pose2D) -> list[tuple[float, float]]:
+        """The manoeuvre still ahead as a polyline from ``pose`` (odometry frame): out of the row
+        to C, across to the next row's line (d_r as E will drive it on odometry) and into it.
+        Before d_r is known, the crossing uses the plan's fallback or the row spacing."""
+        if not self.active:
+            return []
+        S, line = RowSwitchState, self.row_line
+        d_r = self.d_r if self.d_r is not None else (self.plan.fallback_dr or self.plan.spacing)
+        here = (pose.x, pose.y)
+        exit_point = line.at(self.exit_along)
+        if self.plan.finish:
+            return [here, exit_point] if self.state in (S.A_EOR_DETECTED, S.B_EXIT_ROW, S.C_ENTER_HEADLAND) else [here]
+        if d_r is None:
+            return [here, exit_point]
+        next_line = line.shifted(self.sign * d_r * self.plan.cross_scale)
+        crossed = next_line.at(self.exit_along)
+        entered = next_line.at(self.eor_along - self.config.blind_entry)
+        if self.state in (S.A_EOR_DETECTED, S.B_EXIT_ROW, S.C_ENTER_HEADLAND):
+            return [here, exit_point, crossed, entered]
+        if self.state in (S.D_TURN_1, S.E_CROSS):
+            return [here, crossed, entered]
+        return [here, entered]
 
     @property
     def eor_along(self) -> float:
@@ -212,7 +252,8 @@ class RowSwitcher:
             w = math.copysign(c.turn_min_rate, err)
         return VelocityCommand(0.0, w), False
 
-    def _enter(self, state: RowSwitchState, pose: Pose2D) -> None:
+    def enter(self, state: RowSwitchState, pose: Pose2D) -> None:
+        """Go to ``state`` now, at ``pose`` (the start of its leg)."""
         self.transitions.append((self.state, pose))
         self.state = state
         self.state_time = 0.0
@@ -254,12 +295,12 @@ class RowSwitcher:
         if self._start_along is None:
             self._start_along = self.along(p)
         if self.plan.finish:
-            self._enter(RowSwitchState.B_EXIT_ROW, p)
+            self.enter(RowSwitchState.B_EXIT_ROW, p)
             return SwitchOutput(self._follow_or_hold(inp, c.exit_speed), self.state, "last row: leaving it for the headland")
         event = None
         if inp.reentry is not None:
             self._a_frames += 1
-            d_r = self.sign * ((inp.reentry[0] - self.plan.origin[0]) * self._n[0] + (inp.reentry[1] - self.plan.origin[1]) * self._n[1])
+            d_r = self.sign * self.row_line.lateral(inp.reentry)
             spacing = self.plan.spacing
             if not c.dr_range[0] <= d_r <= c.dr_range[1]:
                 event = f"re-entry point rejected: d_r {d_r:.2f} m out of range"
@@ -281,7 +322,7 @@ class RowSwitcher:
             else:
                 return self._fail(p, "re-entry failed: no next row in view")
         if self.d_r is not None:
-            self._enter(RowSwitchState.B_EXIT_ROW, p)
+            self.enter(RowSwitchState.B_EXIT_ROW, p)
         return SwitchOutput(self._follow_or_hold(inp, c.exit_speed), self.state, event)
 
     def _exit_row(self, inp: SwitchInput) -> SwitchOutput:
@@ -304,7 +345,7 @@ class RowSwitcher:
                 self._drop_along = a
                 event = "similarity did not drop: end of row by odometry"
         if self._drop_along is not None and a >= self._drop_along + self.plan.bottom_view - c.robot_length / 2:
-            self._enter(RowSwitchState.C_ENTER_HEADLAND, p)
+            self.enter(RowSwitchState.C_ENTER_HEADLAND, p)
             return SwitchOutput(self._hold_line(p, self.plan.row_heading, 0.0, c.exit_speed), self.state, event or "at the end of the row")
         return SwitchOutput(self._follow_or_hold(inp, c.exit_speed), self.state, event)
 
@@ -314,9 +355,9 @@ class RowSwitcher:
         remaining = c.robot_length + c.clearance - (self.along(p) - self.along(self._leg_start))
         if remaining <= 0:
             if self.plan.finish:
-                self._enter(RowSwitchState.DONE, p)
+                self.enter(RowSwitchState.DONE, p)
                 return SwitchOutput(VelocityCommand.stop(), self.state, "field complete")
-            self._enter(RowSwitchState.D_TURN_1, p)
+            self.enter(RowSwitchState.D_TURN_1, p)
             return SwitchOutput(VelocityCommand.stop(), self.state, "in the headland")
         v = c.exit_speed if self.plan.finish else self._ramp(c.exit_speed, remaining)
         return SwitchOutput(self._hold_line(p, self.plan.row_heading, 0.0, v), self.state)
@@ -325,7 +366,7 @@ class RowSwitcher:
         target = wrap_angle(self.plan.row_heading + self.sign * math.pi / 2)
         cmd, done = self._turn(inp.pose, target)
         if done:
-            self._enter(RowSwitchState.E_CROSS, inp.pose)
+            self.enter(RowSwitchState.E_CROSS, inp.pose)
             shift = self.sign * self.lateral(inp.pose)
             return SwitchOutput(cmd, self.state, f"turned 90° {self.plan.side}; shift {shift * 100:+.0f} cm")
         return SwitchOutput(cmd, self.state)
@@ -336,7 +377,7 @@ class RowSwitcher:
         across = self.sign * self.lateral(p)
         target = self.d_r * self.plan.cross_scale
         if across >= target:
-            self._enter(RowSwitchState.F_TURN_2, p)
+            self.enter(RowSwitchState.F_TURN_2, p)
             return SwitchOutput(VelocityCommand.stop(), self.state, f"crossed to the next row ({across:.2f} m)")
         if p.distance_to(self._leg_start) > self.d_r + 1.0:
             return self._fail(p, "row switch E: drove 1 m past d_r without reaching the next row")
@@ -347,7 +388,7 @@ class RowSwitcher:
         target = wrap_angle(self.plan.row_heading + math.pi)
         cmd, done = self._turn(inp.pose, target)
         if done:
-            self._enter(RowSwitchState.G_REENTER, inp.pose)
+            self.enter(RowSwitchState.G_REENTER, inp.pose)
             self._g_start_along = self.along(inp.pose)
             return SwitchOutput(cmd, self.state, "facing the next row")
         return SwitchOutput(cmd, self.state)
@@ -358,13 +399,13 @@ class RowSwitcher:
         self._rows_seen = self._rows_seen + 1 if inp.row_found else 0
         a = self.along(p)
         if self._rows_seen >= c.row_frames and a <= self.eor_along - c.inside:
-            self._enter(RowSwitchState.DONE, p)
+            self.enter(RowSwitchState.DONE, p)
             return SwitchOutput(VelocityCommand(c.reentry_speed, inp.steer or 0.0), self.state, "entered the next row")
         start = self._g_start_along if self._g_start_along is not None else a
         if self._rows_seen == 0 and a <= self.eor_along - c.blind_entry:
             # a metre into the field and still no row: a gap at its start, as far as we know;
             # row following goes on along the line the switch aimed at
-            self._enter(RowSwitchState.DONE, p)
+            self.enter(RowSwitchState.DONE, p)
             return SwitchOutput(
                 VelocityCommand(c.reentry_speed * 0.75, 0.0), self.state, "entered the next row on odometry: no row in view yet (a gap?)"
             )

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from navigator.perception.linescan import prepare_mask
+from navigator.perception.linescan import PreparedMask, prepare_mask
 from navigator.perception.triangle_scan import RowLine
 
 
@@ -53,7 +53,7 @@ def line_occupancy(mask: np.ndarray, line: RowLine, half_window: int, scale: flo
     return vals.max(axis=1).astype(np.float32) * scale
 
 
-def end_of_row(mask: np.ndarray, line: RowLine, cfg: EorConfig = EorConfig()) -> EndOfRow:
+def end_of_row(mask: np.ndarray | PreparedMask, line: RowLine, cfg: EorConfig = EorConfig()) -> EndOfRow:
     """The EOR line of the central row given by TSM, if the row ends inside the image."""
     if not line.found:
         return EndOfRow(False)
@@ -87,7 +87,7 @@ def end_of_row(mask: np.ndarray, line: RowLine, cfg: EorConfig = EorConfig()) ->
     return EndOfRow(True, float(first), above, below)
 
 
-def rows_beyond(mask: np.ndarray, eor_y: float, min_y: float = 0.18, band: float = 0.16) -> tuple[float, float]:
+def rows_beyond(mask: np.ndarray | PreparedMask, eor_y: float, min_y: float = 0.18, band: float = 0.16) -> tuple[float, float]:
     """Row-pixel density of the mask beyond an EOR line (image rows min_y*H to just above it)
     and just below it (a band of ``band``*H), in the mask's pixels. Beyond a headland the mask is
     empty; beyond a gap the rows resume, 1-2 m further on and still in view."""

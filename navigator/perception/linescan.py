@@ -7,6 +7,7 @@ the line integral of the mask in pixel units, so segments of different length co
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import lru_cache
 
 import cv2
@@ -36,9 +37,35 @@ def line_sums(mask: np.ndarray, start: np.ndarray, end: np.ndarray, samples: int
     return vals.sum(axis=1, dtype=np.float32) * (length * (scale / m))
 
 
-def prepare_mask(mask: np.ndarray) -> tuple[np.ndarray, float]:
-    """A mask as (array, scale) with array*scale in [0,1]; uint8 0..255 masks stay uint8
-    (no conversion pass: bilinear sampling works on them directly)."""
+@dataclass(frozen=True, eq=False)
+class PreparedMask:
+    """A mask made ready for the scans once per frame: ``array * scale`` lies in [0, 1]. Every
+    scan accepts it where it accepts a raw mask, and skips the preparation."""
+
+    array: np.ndarray
+    scale: float
+
+    @classmethod
+    def of(cls, mask: np.ndarray | PreparedMask) -> PreparedMask:
+        if isinstance(mask, PreparedMask):
+            return mask
+        return cls(*_prepare(mask))
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return self.array.shape
+
+
+def prepare_mask(mask: np.ndarray | PreparedMask) -> tuple[np.ndarray, float]:
+    """A mask as (array, scale) with array*scale in [0,1]; a ``PreparedMask`` as it is."""
+    if isinstance(mask, PreparedMask):
+        return mask.array, mask.scale
+    return _prepare(mask)
+
+
+def _prepare(mask: np.ndarray) -> tuple[np.ndarray, float]:
+    """uint8 0..255 masks stay uint8 (no conversion pass: bilinear sampling works on them
+    directly); anything else becomes float32 in [0, 1]."""
     m = np.asarray(mask)
     if m.ndim == 3:
         m = m.max(axis=2)

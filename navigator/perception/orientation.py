@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from navigator.perception.linescan import prepare_mask
+from navigator.perception.linescan import PreparedMask, prepare_mask
 from navigator.perception.sweeps import side_sweep, without_central_row
 from navigator.perception.triangle_scan import RowLine
 
@@ -113,7 +113,7 @@ def beyond_is_verge(rgb: np.ndarray, mask_shape: tuple[int, int], line: RowLine,
 
 
 def turning_direction(
-    mask: np.ndarray, line: RowLine, cfg: OrientationConfig = OrientationConfig(), rgb: np.ndarray | None = None
+    mask: np.ndarray | PreparedMask, line: RowLine, cfg: OrientationConfig = OrientationConfig(), rgb: np.ndarray | None = None
 ) -> TurnDecision:
     """O_F from the mask; with the RGB frame, a "row" whose far side is a verge is not counted."""
     if not line.found:

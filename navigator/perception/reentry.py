@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from navigator.geometry import CameraIntrinsics
-from navigator.perception.linescan import line_sums, peak_centre, prepare_mask
+from navigator.perception.linescan import PreparedMask, line_sums, peak_centre, prepare_mask
 from navigator.perception.sweeps import side_sweep
 from navigator.perception.triangle_scan import RowLine
 
@@ -37,7 +37,7 @@ class ReentryPoint:
 
 
 def reentry_point(
-    mask: np.ndarray,
+    mask: np.ndarray | PreparedMask,
     line: RowLine,
     eor_y: float,
     side: str,

@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 from navigator.geometry import CameraIntrinsics, CameraMount, row_pose_from_image_line
-from navigator.perception.linescan import prepare_mask
+from navigator.perception.linescan import PreparedMask, prepare_mask
 from navigator.perception.triangle_scan import RowLine
 
 EXTENT_M = 2.0  # the histogram covers this far either side of the central row
@@ -23,7 +23,7 @@ BIN_M = 0.02
 
 
 def lateral_histogram(
-    mask: np.ndarray, k: CameraIntrinsics, mount: CameraMount, line: RowLine, threshold: float = 0.5, from_v: float = 0.45
+    mask: np.ndarray | PreparedMask, k: CameraIntrinsics, mount: CameraMount, line: RowLine, threshold: float = 0.5, from_v: float = 0.45
 ) -> np.ndarray | None:
     """Histogram (counts per BIN_M bin over +-EXTENT_M, left positive) of the row pixels of a
     skeleton mask by their ground distance across the central row's line; mask, intrinsics and

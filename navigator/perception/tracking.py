@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from navigator.perception.linescan import line_sums, prepare_mask
+from navigator.perception.linescan import PreparedMask, line_sums, prepare_mask
 from navigator.perception.triangle_scan import RowLine
 
 
 def scan_near(
-    mask: np.ndarray,
+    mask: np.ndarray | PreparedMask,
     top_x: float,
     bottom_x: float,
     y_from: float = 0.3,

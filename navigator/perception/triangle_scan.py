@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 import cv2
 import numpy as np
 
-from navigator.perception.linescan import line_sums, peak_centre, prepare_mask
+from navigator.perception.linescan import PreparedMask, line_sums, peak_centre, prepare_mask
 
 
 @dataclass(frozen=True)
@@ -190,7 +190,7 @@ PAPER_TSM = {
 }
 
 
-def triangle_scan_paper(mask: np.ndarray, cfg: TsmConfig | None = None) -> RowLine:
+def triangle_scan_paper(mask: np.ndarray | PreparedMask, cfg: TsmConfig | None = None) -> RowLine:
     """The published TSM, vectorised: parameters of the authors' script at 512 px, scaled to
     the mask's size. Integer pixel searches (first maximum wins), as the script does."""
     cfg = cfg or TsmConfig.paper()
@@ -231,7 +231,7 @@ def triangle_scan_paper(mask: np.ndarray, cfg: TsmConfig | None = None) -> RowLi
     return RowLine(True, float(top_x), bx, float(ax), float(ay), W, H, support, fill, max(0, band))
 
 
-def triangle_scan(mask: np.ndarray, cfg: TsmConfig = TsmConfig()) -> RowLine:
+def triangle_scan(mask: np.ndarray | PreparedMask, cfg: TsmConfig = TsmConfig()) -> RowLine:
     """Central crop row of a skeleton mask (bool, uint8 or float in [0,1]); never raises on content."""
     if cfg.method == "paper":
         return triangle_scan_paper(mask, cfg)

@@ -9,7 +9,9 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from navigator.geometry import CameraIntrinsics, CameraMount
+from navigator.geometry import CameraIntrinsics, CameraMount, wrap_angle
+
+__all__ = ["Camera", "CameraFrame", "Clock", "Drive", "Odometry", "OdometryReading", "Pose2D", "VelocityCommand", "wrap_angle"]
 
 
 @dataclass(frozen=True)
@@ -25,10 +27,6 @@ class Pose2D:
 
     def distance_to(self, other: Pose2D) -> float:
         return math.hypot(other.x - self.x, other.y - self.y)
-
-
-def wrap_angle(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi
 
 
 @dataclass(frozen=True)

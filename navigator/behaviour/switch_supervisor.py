@@ -1,0 +1,121 @@
+"""Supervision of the row switches: plans each one from what the rows taught, feeds the state
+machine what it needs from each frame, and learns from each switch for the next."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from navigator.behaviour.row_line import RowOffset, offset_from_line
+from navigator.behaviour.row_switching import RowSwitchConfig, RowSwitcher, RowSwitchState, SwitchInput, SwitchOutput, SwitchPlan
+from navigator.events import Event
+from navigator.geometry import RowPose
+
+
+@dataclass(frozen=True)
+class SwitchResult:
+    """One step of a switch; ``ended`` holds the switcher once it is done or failed."""
+
+    output: SwitchOutput
+    entered_g: bool
+    ended: RowSwitcher | None = None
+
+
+class SwitchSupervisor:
+    """The current row switch (if any) and what earlier ones measured: the crossing scale of
+    the wheels on the headland (true metres over odometry metres, from where the next row was
+    seen in G), and each switch's d_r."""
+
+    def __init__(self, config: RowSwitchConfig, reentry_gate: float, heading_gate_deg: float) -> None:
+        self.config = config
+        self.reentry_gate = reentry_gate
+        self.heading_gate = math.radians(heading_gate_deg)
+        self.switcher: RowSwitcher | None = None
+        self.switches: list[RowSwitcher] = []
+        self.cross_scales: list[float] = []
+        self._eor_along: list[float] = []  # this switch's looks at the row's end from inside it
+        self._shortfall: list[float] = []  # where the next row was seen from the headland, across
+        self._gate_reported = False
+
+    @property
+    def active(self) -> bool:
+        return self.switcher is not None
+
+    def fallback_dr(self, spacing: float | None) -> float | None:
+        """d_r from earlier switches, for when no re-entry point is found; a switch that took the
+        row beyond a gap (before the spacing was known) must not teach the rest."""
+        prior = [s.d_r for s in self.switches if s.d_r is not None and s.state is RowSwitchState.DONE]
+        if spacing is not None:
+            prior = [d for d in prior if abs(d - spacing) <= self.config.dr_spacing_tolerance * spacing]
+        return float(np.median(prior)) if prior else None
+
+    def cross_scale(self) -> float:
+        return float(np.clip(np.median(self.cross_scales), 0.8, 1.3)) if self.cross_scales else 1.0
+
+    def begin(self, plan: SwitchPlan) -> RowSwitcher:
+        self.switcher = RowSwitcher(plan, self.config)
+        self._eor_along = []
+        self._gate_reported = False
+        return self.switcher
+
+    def reentry_offset(self, pose, seen: RowPose | None) -> RowOffset | None:
+        """In G, how far the row in view lies from the next row's line (None: not in G)."""
+        sw = self.switcher
+        if sw is None or sw.state is not RowSwitchState.G_REENTER or sw.target_line is None:
+            return None
+        return offset_from_line(pose, sw.target_line, seen)
+
+    def passes_reentry_gate(self, off: RowOffset | None) -> tuple[bool, Event | None]:
+        """Only the next row may pull the robot in during G: not a neighbour seen across a gap in
+        it, nor a line slanted across the rows (TSM joining a neighbour to the row's first
+        plants). Whether the row in view passes, and an event the first time one does not."""
+        sw = self.switcher
+        if off is None or off.across is None or sw is None or sw.d_r is None:
+            return True, None
+        if not (abs(off.across) > self.reentry_gate * sw.d_r or abs(off.turned) > self.heading_gate):
+            return True, None
+        if self._gate_reported:
+            return False, None
+        self._gate_reported = True
+        deg = math.degrees(off.turned)
+        return False, Event(f"re-entry: the row in view is {off.across:+.2f} m, {deg:+.0f} deg off the next row: driving on towards it")
+
+    def look_at_end(self, eor_along: float) -> None:
+        """A look at the row's end from inside it (A, B): the nearer, the more precise."""
+        assert self.switcher is not None
+        self._eor_along.append(eor_along)
+        if len(self._eor_along) >= 3:
+            self.switcher.refine_eor(float(np.median(self._eor_along[-5:])))
+
+    def wants_shortfall(self) -> bool:
+        sw = self.switcher
+        return sw is not None and sw.state is RowSwitchState.G_REENTER and len(self._shortfall) < 5
+
+    def look_at_next_row(self, seen: RowPose) -> None:
+        """Where the next row is, seen from the headland: how far short of it (or past it) E ended."""
+        assert self.switcher is not None
+        self._shortfall.append(self.switcher.sign * seen.lateral_offset)
+
+    def step(self, inp: SwitchInput) -> SwitchResult:
+        sw = self.switcher
+        assert sw is not None
+        before = sw.state
+        out = sw.step(inp)
+        entered_g = sw.state is RowSwitchState.G_REENTER and before is not RowSwitchState.G_REENTER
+        if sw.state not in (RowSwitchState.DONE, RowSwitchState.FAILED):
+            return SwitchResult(out, entered_g)
+        self.switches.append(sw)
+        self.switcher = None
+        if sw.state is RowSwitchState.DONE:
+            self._learn_crossing(sw)
+        return SwitchResult(out, entered_g, sw)
+
+    def _learn_crossing(self, sw: RowSwitcher) -> None:
+        if self._shortfall and sw.d_r is not None and not sw.plan.finish:
+            target = sw.d_r * sw.plan.cross_scale
+            achieved = target - float(np.median(self._shortfall))
+            if achieved > 0.1:
+                self.cross_scales.append(target / achieved)  # odometry metres per true metre crossed
+        self._shortfall = []

@@ -1,0 +1,95 @@
+"""The row in a frame as behaviour trusts it, and the ground geometry of rows in the image."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from navigator.control.row_following import RowFollower
+from navigator.geometry import (
+    CameraIntrinsics,
+    CameraMount,
+    Line2D,
+    RowPose,
+    image_line_from_row_pose,
+    row_pose_from_image_line,
+    wrap_angle,
+)
+from navigator.perception.pipeline import Detection, RowCandidate
+from navigator.perception.triangle_scan import RowLine
+
+
+@dataclass(frozen=True)
+class RowView:
+    """The central row of one frame as the behaviour trusts it."""
+
+    line: RowLine  # image pixels
+    mask_line: RowLine | None  # the same in the mask's pixels
+    eor_y: float | None  # EOR line, image pixels
+    source: str  # "tsm" (this frame's TSM), "tracked" (searched near the last line) or "expected" (near the row line)
+    width: int
+    height: int
+
+    @classmethod
+    def of(cls, found: RowCandidate, source: str, det: Detection) -> RowView:
+        return cls(found.line, found.mask_line, found.eor_y, source, det.width, det.height)
+
+
+class GroundView:
+    """Rows in the image against the ground, for one camera (its intrinsics and mount)."""
+
+    def __init__(self, intrinsics: CameraIntrinsics, mount: CameraMount) -> None:
+        self.k = intrinsics
+        self.mount = mount
+
+    def row_pose(self, view: RowView) -> RowPose | None:
+        """The robot against the row in view (None: its line does not reach the ground)."""
+        return row_pose_from_image_line(self.k.scaled(view.width, view.height), self.mount, view.line.top_x, view.line.bottom_x)
+
+    def eor_distance(self, view: RowView) -> float | None:
+        """Metres ahead of the robot centre to the row's end in view."""
+        if view.eor_y is None:
+            return None
+        g = self.mount.ground_point(self.k.scaled(view.width, view.height), view.line.x_at(view.eor_y), view.eor_y)
+        return None if g is None else g[0]
+
+    def bottom_view(self) -> float:
+        """Metres from the robot centre to the ground at the middle of the image's bottom edge."""
+        k = self.k
+        bottom = self.mount.ground_point(k, (k.width - 1) / 2, k.height - 1)
+        return bottom[0] if bottom else 1.0
+
+    def expected_mask_line(self, pose, line: Line2D, det: Detection) -> tuple[float, float] | None:
+        """Where a row on ``line`` appears in the mask seen from ``pose``: (x at the top, x at the bottom)."""
+        mw, mh = det.mask_size
+        return image_line_from_row_pose(self.k.scaled(mw, mh), self.mount, wrap_angle(pose.yaw - line.heading), line.lateral(pose))
+
+
+def tsm_or_tracked(follower: RowFollower, det: Detection | None) -> RowView | None:
+    """This frame's row if it is plausibly the row being followed: TSM's line, or when TSM
+    jumped to a neighbour, the best line near the tracked one (with its own EOR)."""
+    if det is None:
+        return None
+    if follower.plausible(det.line):
+        return RowView(det.line, det.mask_line, det.eor_y, "tsm", det.width, det.height)
+    if not follower.tracking or det.mask is None or follower.last_line is None:
+        return None
+    prior = det.to_mask(follower.last_line)
+    found = det.row_near(prior.top_x, prior.bottom_x)
+    if found is None or not follower.plausible(found.line):
+        return None
+    return RowView.of(found, "tracked", det)
+
+
+def on_expected_line(follower: RowFollower, ground: GroundView, pose, det: Detection | None, line: Line2D | None) -> RowView | None:
+    """The row searched in the mask near where the row line being followed should appear: for
+    frames where TSM found nothing or chose a neighbour (a sparse row beside a dense one, a
+    row's start in a gap), the row on the line is taken if the mask shows it."""
+    if det is None or det.mask is None or line is None:
+        return None
+    expected = ground.expected_mask_line(pose, line, det)
+    if expected is None:
+        return None
+    found = det.row_near(*expected)
+    if found is None or not follower.plausible(found.line):
+        return None
+    return RowView.of(found, "expected", det)

@@ -1,0 +1,96 @@
+"""Votes over a row's frames: O_F's turning direction (the first row's turn, the last row), and
+the rows seen beside the rows followed (the row spacing; a row beyond the last one)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from navigator.events import Event, OperatorWarning
+from navigator.perception.spacing import neighbour_masses, spacing_from_histogram
+
+
+def opposite(side: str) -> str:
+    return {"left": "right", "right": "left"}[side]
+
+
+class TurnVote:
+    """O_F's decision on each frame of one row with the row in view.
+
+    The first row starts at a field edge (the paper's assumption): the side O_F names on enough
+    frames, with the other side named on at most a quarter as many, is the first turn. Shadows
+    and weeds make O_F fall short of the threshold on many edge frames, so "none" frames do not
+    vote against it; in the middle of the field O_F names a side on almost no frame. A row is
+    the last when enough of its frames see the field edge on the side of the next turn."""
+
+    def __init__(self, min_frames: int, first_share: float, last_share: float) -> None:
+        self.min_frames = min_frames
+        self.first_share = first_share
+        self.last_share = last_share
+        self.votes = {"left": 0, "right": 0, "none": 0}
+        self.frames = 0
+
+    def add(self, turn: str) -> None:
+        self.frames += 1
+        self.votes[turn] = self.votes.get(turn, 0) + 1
+
+    def first_turn(self) -> str | None:
+        v, n = self.votes, max(1, self.frames)
+        for side in ("left", "right"):
+            if v.get(side, 0) >= max(self.min_frames, self.first_share * n) and v.get(opposite(side), 0) <= v.get(side, 0) / 4:
+                return side
+        return None
+
+    def edge_frames(self, side: str) -> int:
+        """Frames that saw the field edge on ``side`` (O_F said: turn the other way)."""
+        return self.votes.get(opposite(side), 0)
+
+    def edge_on(self, side: str) -> bool:
+        return self.edge_frames(side) >= max(self.min_frames, self.last_share * max(1, self.frames))
+
+
+class RowsBeside:
+    """The lateral histograms of the rows seen beside the rows followed: summed over the field,
+    they give the row spacing; summed over one row, they show a row beyond it."""
+
+    def __init__(self) -> None:
+        self.field: np.ndarray | None = None
+        self.row: np.ndarray | None = None
+
+    def new_row(self) -> None:
+        self.row = None
+
+    def add(self, hist: np.ndarray) -> None:
+        self.field = hist if self.field is None else self.field + hist
+        self.row = hist if self.row is None else self.row + hist
+
+    @property
+    def spacing(self) -> float | None:
+        """The row spacing seen beside the rows followed so far (m), or None."""
+        return None if self.field is None else spacing_from_histogram(self.field)
+
+    def masses(self, side: str) -> tuple[float, float] | None:
+        """This row's neighbour mass on ``side`` and on the other side (None: spacing unknown)."""
+        spacing = self.spacing
+        if self.row is None or spacing is None:
+            return None
+        left, right = neighbour_masses(self.row, spacing)
+        return (left, right) if side == "left" else (right, left)
+
+
+def last_row_evidence(row_index: int, side: str, vote: TurnVote, beside: RowsBeside, warn_share: float) -> list[Event]:
+    """Why O_F made this row the last, for the operator, and a warning when a row was seen
+    beside it on the edge side over part of it: a field's outermost row with most of its
+    plants missing looks like the field's edge to O_F (a real verge's boundary, which the
+    network marks as a row, can look like such a row too, so this only informs)."""
+    n, edge = max(1, vote.frames), vote.edge_frames(side)
+    out: list[Event] = [Event(f"row {row_index + 1} is the last: O_F saw the field edge on the {side} on {edge}/{n} frames")]
+    masses = beside.masses(side)
+    if masses is not None and masses[1] > 0 and masses[0] >= warn_share * masses[1]:
+        spacing = beside.spacing
+        out.append(
+            OperatorWarning(
+                f"warning: a row {spacing:.2f} m to the {side} was in view over part of this row ({masses[0] / masses[1]:.0%} as much as "
+                f"the row on the {opposite(side)}): if it is a row with gaps, give the number of rows to cover it (--rows)"
+            )
+        )
+    return out
