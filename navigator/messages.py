@@ -175,3 +175,4 @@ class NavigatorState(_State):
     warning: str | None = None  # the run's latest warning for the operator (events that begin "warning:")
     cause: str | None = None  # why the run ended (fault, stop, e-stop, done)
     manual_by: str | None = None  # who holds manual control
+    planned_path: list[tuple[float, float]] | None = None  # the row switch still ahead, in the frame of pose_true (else pose)

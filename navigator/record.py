@@ -15,28 +15,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-STATE_COLOURS = {
-    "A": (230, 159, 0),
-    "B": (86, 180, 233),
-    "C": (0, 158, 115),
-    "D": (240, 228, 66),
-    "E": (0, 114, 178),
-    "F": (213, 94, 0),
-    "G": (204, 121, 167),
-    "following": (120, 190, 90),
-    "idle": (170, 170, 170),
-    "manual": (70, 130, 220),
-    "done": (40, 120, 200),
-}
-MODE_COLOURS = {
-    "idle": (150, 150, 150),
-    "auto": (60, 170, 80),
-    "paused": (240, 200, 60),
-    "manual": (70, 130, 220),
-    "estop": (220, 40, 40),
-    "fault": (200, 80, 20),
-    "done": (40, 120, 200),
-}
+from navigator.presentation import MODE_COLOURS, STATE_COLOURS, state_label
+from navigator.robot.robot import HEXMAN, RobotBody
 
 
 def blueprint():
@@ -90,6 +70,7 @@ class RerunRecorder:
         trajectory_every: int = 20,
         application_id: str = "rownav",
         stream=None,
+        body: RobotBody = HEXMAN,
     ) -> None:
         import rerun as rr
 
@@ -108,6 +89,7 @@ class RerunRecorder:
         self._last_event: str | None = None
         self._track: list[tuple[float, float]] = []
         self._chunk = 0
+        self.body = body
         self._static(field)
 
     def _static(self, field) -> None:
@@ -124,12 +106,14 @@ class RerunRecorder:
             plants = field.plant_positions()
             rec.log("world/plants", rr.Points3D(np.c_[plants, np.full(len(plants), 0.03)], colors=(40, 140, 40), radii=0.02), static=True)
 
-    def log(self, state, frame=None, det=None) -> None:
+    def log(self, state, frame=None, det=None, jpeg: bytes | None = None) -> None:
+        """One step; ``jpeg``: the frame already encoded (the supervisor's annotated picture),
+        logged as the camera image instead of encoding the frame again."""
         rr, rec = self.rr, self.rec
         rec.set_time("step", sequence=self._step)
         rec.set_time("sim_time", duration=float(state.t))
         self._step += 1
-        fsm = state.fsm_state or {"row_following": "following", "manual": "manual", "done": "done"}.get(state.behaviour, "idle")
+        fsm = state_label(state.fsm_state, state.behaviour)
         if fsm != self._last_fsm:
             rec.log("fsm", rr.StateChange(state=fsm))
             self._last_fsm = fsm
@@ -159,14 +143,15 @@ class RerunRecorder:
             rr.Transform3D(translation=[pose.x, pose.y, 0.0], rotation=rr.RotationAxisAngle(axis=[0, 0, 1], radians=pose.yaw)),
         )
         if self._step == 1:
-            body = rr.Boxes3D(centers=[[0, 0, 0.2]], half_sizes=[[0.263, 0.254, 0.2]], colors=(230, 120, 30))
+            half = [self.body.length / 2, self.body.width / 2, 0.2]
+            body = rr.Boxes3D(centers=[[0, 0, 0.2]], half_sizes=[half], colors=(230, 120, 30))
             rec.log("world/robot/body", body, static=True)
         if len(self._track) >= self.trajectory_every:
             self._flush_track()
         if frame is not None:
             self._frames += 1
             if (self._frames - 1) % self.image_every == 0:
-                self._log_frame(frame, det, state)
+                self._log_frame(frame, det, state, jpeg)
 
     def _flush_track(self) -> None:
         rr = self.rr
@@ -177,11 +162,13 @@ class RerunRecorder:
         self._chunk += 1
         self._track = self._track[-1:]
 
-    def _log_frame(self, frame, det, state) -> None:
+    def _log_frame(self, frame, det, state, jpeg: bytes | None) -> None:
         rr, rec = self.rr, self.rec
-        ok, jpg = cv2.imencode(".jpg", cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 80])
-        if ok:
-            rec.log("camera/image", rr.EncodedImage(contents=jpg.tobytes(), media_type="image/jpeg"))
+        if jpeg is None:
+            ok, buf = cv2.imencode(".jpg", cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 80])
+            jpeg = buf.tobytes() if ok else None
+        if jpeg is not None:
+            rec.log("camera/image", rr.EncodedImage(contents=jpeg, media_type="image/jpeg"))
         H, W = frame.rgb.shape[:2]
         p = state.perception  # the row the navigator trusts, in the image's pixels
         if p.row_found and p.top_x is not None and p.P_r is not None:

@@ -63,6 +63,20 @@ def _pose_msg(p: Pose2D) -> PoseMsg:
     return PoseMsg(x=p.x, y=p.y, yaw=p.yaw)
 
 
+def _in_frame_of(points: list[tuple[float, float]], pose: Pose2D, truth: Pose2D | None) -> list[tuple[float, float]]:
+    """Points of the odometry frame in the frame the views draw the robot in: the true one when
+    simulated (moved by the current odometry error), else the odometry frame itself."""
+    if truth is None:
+        return [(float(x), float(y)) for x, y in points]
+    dyaw = truth.yaw - pose.yaw
+    c, s = math.cos(dyaw), math.sin(dyaw)
+    out = []
+    for x, y in points:
+        dx, dy = x - pose.x, y - pose.y
+        out.append((truth.x + c * dx - s * dy, truth.y + s * dx + c * dy))
+    return out
+
+
 def _num(v: float | None) -> float | None:
     return None if v is None or not math.isfinite(v) else float(v)
 
@@ -340,6 +354,7 @@ class Navigator:
         else:
             behaviour = Behaviour.IDLE
         gt = self.robot.ground_truth() if self.robot.ground_truth else None
+        plan = a.planned_path(pose) if a is not None and self.mode in (Mode.AUTO, Mode.PAUSED) else []
         return NavigatorState(
             t=now,
             frame=frame.index if frame is not None else None,
@@ -360,6 +375,7 @@ class Navigator:
             warning=self.warning,
             cause=self.cause,
             manual_by=self.manual_by,
+            planned_path=_in_frame_of(plan, pose, gt) if plan else None,
         )
 
     # -- loops ---------------------------------------------------------------------------------
@@ -374,15 +390,29 @@ class Navigator:
             state = self.step()
         return state
 
-    async def run(self, realtime: bool = True, stop: asyncio.Event | None = None, max_steps: int | None = None) -> None:
+    async def run(
+        self,
+        realtime: bool = True,
+        stop: asyncio.Event | None = None,
+        max_steps: int | None = None,
+        before_step: Callable[[], None] | None = None,
+        after_step: Callable[[NavigatorState], None] | None = None,
+    ) -> None:
         """The asyncio loop: one step per period. With a simulated robot the world advances
         by one period per step; ``realtime`` paces steps by the wall clock, otherwise the
-        loop only yields between steps (lock-step, as fast as the CPU allows)."""
+        loop only yields between steps (lock-step, as fast as the CPU allows). ``before_step``
+        takes commands in (a channel, a keyboard) and ``after_step`` hands each state out."""
         period = self.config.period
         next_t = time.monotonic()
         n = 0
         while not (stop is not None and stop.is_set()) and (max_steps is None or n < max_steps):
-            self.step()
+            if before_step is not None:
+                before_step()
+                if stop is not None and stop.is_set():
+                    return
+            state = self.step()
+            if after_step is not None:
+                after_step(state)
             n += 1
             if self.robot.advance is not None:
                 self.robot.advance(period)

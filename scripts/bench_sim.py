@@ -113,7 +113,7 @@ def render_run_accuracy(preset: str, frames: int, seed: int, detector, fps: floa
     60 frames cover a 6 m row to its end."""
     import tempfile
 
-    from navigator.robot.sim.commands import render_run
+    from navigator.cli.sim import render_run
 
     with tempfile.TemporaryDirectory() as d:
         render_run(preset, seed, frames, Path(d), fps=fps)

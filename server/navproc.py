@@ -10,6 +10,7 @@ with the run's outcome and figures (coverage and cross-track from the simulator'
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import math
 import os
 import signal
@@ -39,34 +40,30 @@ class NavProcConfig:
     rerun_host: str = "127.0.0.1"
 
 
-def annotate(rgb: np.ndarray, det, state) -> np.ndarray:
-    """The camera frame with the mask, the row line, the EOR line and the re-entry point."""
-    from navigator.perception.overlay import draw_caption
+def camera_overlay(state, det):
+    """What the camera stream shows: the mask and the row, EOR and R the navigator trusts."""
+    from navigator.perception.overlay import Overlay
 
-    img = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
-    H, W = img.shape[:2]
-    if det is not None and det.mask is not None:
-        m = np.asarray(det.mask, np.float32)
-        if m.max(initial=0) > 1.5:
-            m = m / 255.0
-        m = cv2.resize(m, (W, H), interpolation=cv2.INTER_LINEAR)
-        tint = np.zeros_like(img)
-        tint[..., 1] = 255
-        tint[..., 2] = 255
-        a = np.clip(m, 0, 1)[..., None] * 0.45
-        img = (img * (1 - a) + tint * a).astype(np.uint8)
     p = state.perception
-    if p.row_found and p.A is not None and p.P_r is not None:
-        cv2.line(img, (int(p.A[0]), int(p.A[1])), (int(p.P_r[0]), H - 1), (40, 40, 255), 2, cv2.LINE_AA)
-        cv2.circle(img, (int(p.A[0]), int(p.A[1])), 5, (0, 220, 255), -1, cv2.LINE_AA)
-    if p.eor_y is not None:
-        cv2.line(img, (0, int(p.eor_y)), (W - 1, int(p.eor_y)), (60, 220, 60), 2, cv2.LINE_AA)
-    if p.reentry is not None and state.fsm_state in ("A", "B"):
-        cv2.circle(img, (int(p.reentry[0]), int(p.reentry[1])), 7, (255, 120, 40), 2, cv2.LINE_AA)
-    cv2.line(img, (W // 2, H - 12), (W // 2, H - 1), (255, 255, 255), 1)
-    label = f"{state.mode.value}  {state.fsm_state or state.behaviour}  row {state.row_index + 1}"
-    draw_caption(img, label)  # the same legible caption as `rownav detect --overlays`
-    return img
+    row = p.row_found and p.top_x is not None and p.P_r is not None
+    return Overlay(
+        mask=det.mask if det is not None else None,
+        row=(p.top_x, p.P_r[0]) if row else None,
+        anchor=tuple(p.A) if row and p.A is not None else None,
+        eor_y=p.eor_y,
+        reentry=tuple(p.reentry) if p.reentry is not None and state.fsm_state in ("A", "B") else None,
+        caption=f"{state.mode.value}  {state.fsm_state or state.behaviour.value}  row {state.row_index + 1}",
+        centre_mark=True,
+    )
+
+
+def encode_frame(rgb: np.ndarray, det, state, quality: int) -> bytes | None:
+    """The annotated camera frame as JPEG: encoded once per step, for every viewer and recording."""
+    from navigator.perception.overlay import draw_overlay
+
+    pic = cv2.cvtColor(draw_overlay(rgb, camera_overlay(state, det)), cv2.COLOR_RGB2BGR)
+    ok, buf = cv2.imencode(".jpg", pic, [cv2.IMWRITE_JPEG_QUALITY, quality])
+    return buf.tobytes() if ok else None
 
 
 META_EVERY_S = 5.0  # how often a run under way rewrites its run.json (duration, rows done)
@@ -75,8 +72,10 @@ META_EVERY_S = 5.0  # how often a run under way rewrites its run.json (duration,
 class RunRecorder:
     """One run: the rerun recording, the states for its figures, and its run.json."""
 
-    def __init__(self, store, field, cfg: NavProcConfig, live_stream=None) -> None:
+    def __init__(self, store, field, cfg: NavProcConfig, robot, c_distance: float, live_stream=None) -> None:
+        from navigator.evaluate.trial import new_track_log
         from navigator.record import RerunRecorder
+        from navigator.robot.robot import RobotBody
 
         self.store = store
         self.id = store.new_id()
@@ -86,9 +85,11 @@ class RunRecorder:
         self.started = time.time()
         self.field = field
         self.cfg = cfg
-        self.rec = RerunRecorder(self.path, recording_id=f"run-{self.id}", field=field) if cfg.record else None
-        self.live = RerunRecorder(None, field=field, stream=live_stream) if live_stream is not None else None
-        self.log = {k: [] for k in ("t", "x", "y", "yaw", "behaviour", "fsm", "row")}
+        self.robot_length, self.c_distance = robot.length, c_distance
+        body = RobotBody(robot.length, robot.width)
+        self.rec = RerunRecorder(self.path, recording_id=f"run-{self.id}", field=field, body=body) if cfg.record else None
+        self.live = RerunRecorder(None, field=field, stream=live_stream, body=body) if live_stream is not None else None
+        self.log = new_track_log()
         self.t0: float | None = None
         store.write_meta(self.id, self.meta(outcome="running"))
         self._meta_written = time.monotonic()
@@ -104,15 +105,15 @@ class RunRecorder:
             **extra,
         }
 
-    def log_state(self, state, frame, det) -> None:
+    def log_state(self, state, frame, det, jpeg: bytes | None) -> None:
         if self.rec is not None:
-            self.rec.log(state, frame, det)
+            self.rec.log(state, frame, det, jpeg)
         if self.live is not None:
-            self.live.log(state, frame, det)
+            self.live.log(state, frame, det, jpeg)
         pt = state.pose_true or state.pose
         for k, v in (("t", state.t), ("x", pt.x), ("y", pt.y), ("yaw", pt.yaw)):
             self.log[k].append(float(v))
-        self.log["behaviour"].append(state.behaviour)
+        self.log["behaviour"].append(state.behaviour.value)
         self.log["fsm"].append(state.fsm_state or "")
         self.log["row"].append(state.row_index)
         if time.monotonic() - self._meta_written >= META_EVERY_S:  # the list shows a run under way growing
@@ -141,18 +142,16 @@ class RunRecorder:
         return meta
 
     def figures(self, state) -> dict:
-        from navigator.trial import evaluate_corner
+        from navigator.evaluate.trial import evaluate_track
 
-        rec = {"log": self.log, "switches": [], "robot_length": 0.526, "c_distance": 1.0}
-        ev = evaluate_corner(rec, self.field)
-        cov = ev["coverage"]
-        xte = ev["xte"]
+        ev = evaluate_track(self.log, [], self.field, self.robot_length, self.c_distance)
+        cov, xte = ev.coverage, ev.xte
         return {
             "coverage_pct": round(cov["coverage_pct"], 1),
             "rows_traversed": cov["rows_traversed"],
             "rows_total": cov["rows_total"],
             "xte_median_cm": round(100 * float(np.median(xte)), 2) if xte.size else None,
-            "heading_median_deg": round(math.degrees(float(np.median(ev["heading"]))), 2) if xte.size else None,
+            "heading_median_deg": round(math.degrees(float(np.median(ev.heading))), 2) if xte.size else None,
             "switches": sum(
                 1 for b0, b1 in zip(self.log["behaviour"], self.log["behaviour"][1:]) if b0 != "row_switching" and b1 == "row_switching"
             ),
@@ -172,83 +171,106 @@ def navigator_main(conn, cfg: NavProcConfig) -> None:
         pass
 
 
+class NavigatorLink:
+    """The navigator's side of the channel: commands in before each step, the state, the
+    annotated frame and the run's end out after it."""
+
+    def __init__(self, conn, session, cfg: NavProcConfig, store, live_stream, stop: asyncio.Event) -> None:
+        self.conn, self.session, self.cfg, self.store, self.live, self.stop = conn, session, cfg, store, live_stream, stop
+        self.nav = session.navigator
+        self.run: RunRecorder | None = None
+        self._fps_t, self._fps_n, self.fps = time.monotonic(), 0, 0.0
+
+    def _new_run(self) -> RunRecorder:
+        sw = self.session.config.navigation.switch
+        return RunRecorder(self.store, self.session.field, self.cfg, self.nav.robot, sw.robot_length + sw.clearance, self.live)
+
+    def take_commands(self) -> None:
+        from navigator.messages import Mode, Start
+
+        nav = self.nav
+        while self.conn.poll():
+            msg = self.conn.recv()
+            if msg.get("kind") == "shutdown":
+                if self.run is not None and nav.state is not None:
+                    self.run.finish(nav.state)
+                self.stop.set()
+                return
+            if msg.get("kind") != "command":
+                continue
+            mid, cmd = read_command(msg)
+            fresh = isinstance(cmd, Start) and nav.mode not in (Mode.AUTO, Mode.PAUSED, Mode.MANUAL, Mode.ESTOP)
+            if fresh:
+                if self.run is not None and nav.state is not None:
+                    self.conn.send(run_msg(self.run.finish(nav.state)))
+                self.run = self._new_run()
+            result = nav.submit(cmd)
+            if fresh and not result.accepted:
+                self.run = None
+            self.conn.send(result_msg(mid, result))
+
+    def publish(self, state) -> None:
+        from navigator.messages import Mode
+
+        nav = self.nav
+        frame = nav.last_frame
+        jpeg = encode_frame(frame.rgb, nav.last_detection, state, self.cfg.jpeg_quality) if frame is not None else None
+        if self.run is not None:
+            self.run.log_state(state, frame, nav.last_detection, jpeg)
+            if state.mode in (Mode.DONE, Mode.FAULT, Mode.IDLE, Mode.ESTOP):
+                self.conn.send(run_msg(self.run.finish(state)))
+                self.run = None
+        self._fps_n += 1
+        now = time.monotonic()
+        if now - self._fps_t >= 1.0:
+            self.fps, self._fps_t, self._fps_n = self._fps_n / (now - self._fps_t), now, 0
+        self.conn.send(state_msg(state, time.time(), self.fps, str(self.run.path) if self.run is not None else None, jpeg))
+
+
+def _live_stream(cfg: NavProcConfig, nav):
+    """The live rerun stream for the web viewer (optional: the run goes on without it)."""
+    try:
+        import rerun as rr
+
+        from navigator.record import blueprint
+
+        stream = rr.RecordingStream("rownav", recording_id="live")
+        stream.set_sinks(rr.GrpcServerSink(bind_ip=cfg.rerun_host, port=cfg.rerun_grpc_port), default_blueprint=blueprint())
+        return stream
+    except Exception as exc:  # noqa: BLE001
+        nav.note(f"live rerun stream unavailable: {exc}")
+        return None
+
+
 async def _serve(conn, cfg: NavProcConfig) -> None:
-    from navigator.behaviour.field import FieldNavigationConfig
-    from navigator.messages import Mode, Start
-    from navigator.robot.robot import sim_robot
-    from navigator.robot.sim.field import load_field_config
-    from navigator.robot.sim.render import default_intrinsics
-    from navigator.robot.sim.world import SimWorld
-    from navigator.runtime import Navigator, NavigatorConfig
-    from navigator.trial import corner_start
+    from navigator.session import sim_session
     from server.runs import RunStore
 
-    field_cfg = load_field_config(cfg.field)
-    world = SimWorld.create(field_cfg, seed=cfg.seed, intrinsics=default_intrinsics(*cfg.camera))
-    world.robot.pose = corner_start(world.field, cfg.corner)
-    ncfg = NavigatorConfig(
-        period=1.0 / cfg.fps,
-        always_capture=True,
-        navigation=FieldNavigationConfig(initial_turn=cfg.direction or "auto", rows=cfg.rows),
-    )
-    nav = Navigator(sim_robot(world), ncfg)
+    session = sim_session(cfg.field, cfg.seed, cfg.corner, cfg.camera, cfg.fps, cfg.direction, cfg.rows, always_capture=True)
+    nav = session.navigator
     _ = nav.detector  # load the network before the first step, not inside it
-    store = RunStore(Path(cfg.data))
-    live_stream = None
-    if cfg.rerun_grpc_port:
-        try:
-            import rerun as rr
-
-            from navigator.record import blueprint
-
-            live_stream = rr.RecordingStream("rownav", recording_id="live")
-            live_stream.set_sinks(rr.GrpcServerSink(bind_ip=cfg.rerun_host, port=cfg.rerun_grpc_port), default_blueprint=blueprint())
-        except Exception as exc:  # the live view is optional; the run goes on without it
-            nav.note(f"live rerun stream unavailable: {exc}")
-            live_stream = None
-    conn.send({"kind": "hello", "pid": os.getpid(), "field": field_cfg.model_dump(), "seed": cfg.seed, "camera": list(cfg.camera)})
-    run: RunRecorder | None = None
-    period = ncfg.period
-    next_t = time.monotonic()
-    fps_t, fps_n, fps = time.monotonic(), 0, 0.0
-    while True:
-        while conn.poll():
-            msg = conn.recv()
-            if msg.get("kind") == "shutdown":
-                if run is not None and nav.state is not None:
-                    run.finish(nav.state)
-                return
-            if msg.get("kind") == "command":
-                mid, cmd = read_command(msg)
-                fresh = isinstance(cmd, Start) and nav.mode not in (Mode.AUTO, Mode.PAUSED, Mode.MANUAL, Mode.ESTOP)
-                if fresh:
-                    if run is not None and nav.state is not None:
-                        conn.send(run_msg(run.finish(nav.state)))
-                    run = RunRecorder(store, world.field, cfg, live_stream)
-                result = nav.submit(cmd)
-                if fresh and not result.accepted:
-                    run = None
-                conn.send(result_msg(mid, result))
-        state = nav.step()
-        if run is not None:
-            run.log_state(state, nav.last_frame, nav.last_detection)
-            if state.mode in (Mode.DONE, Mode.FAULT, Mode.IDLE, Mode.ESTOP):
-                conn.send(run_msg(run.finish(state)))
-                run = None
-        jpeg = None
-        if nav.last_frame is not None:
-            ok, buf = cv2.imencode(
-                ".jpg", annotate(nav.last_frame.rgb, nav.last_detection, state), [cv2.IMWRITE_JPEG_QUALITY, cfg.jpeg_quality]
-            )
-            jpeg = buf.tobytes() if ok else None
-        fps_n += 1
-        now = time.monotonic()
-        if now - fps_t >= 1.0:
-            fps, fps_t, fps_n = fps_n / (now - fps_t), now, 0
-        conn.send(state_msg(state, time.time(), fps, str(run.path) if run is not None else None, jpeg))
-        world.step(period)
-        next_t += period
-        delay = next_t - time.monotonic()
-        if delay < -5 * period:
-            next_t = time.monotonic()  # fell far behind: do not catch up in a burst
-        await asyncio.sleep(max(0.0, delay))
+    live = _live_stream(cfg, nav) if cfg.rerun_grpc_port else None
+    robot = nav.robot
+    k = robot.camera.intrinsics
+    conn.send(
+        {
+            "kind": "hello",
+            "pid": os.getpid(),
+            "field": session.field.config.model_dump(),
+            "seed": cfg.seed,
+            "camera": list(cfg.camera),
+            "robot": {
+                "length": robot.length,
+                "width": robot.width,
+                "max_linear": robot.max_linear,
+                "max_angular": robot.max_angular,
+                "camera_mount": dataclasses.asdict(robot.camera.mount),
+                "camera_vfov_deg": math.degrees(2 * math.atan(k.height / (2 * k.fy))),
+                "camera_aspect": k.width / k.height,
+            },
+            "teleop_timeout_s": session.config.teleop_timeout,
+        }
+    )
+    stop = asyncio.Event()
+    link = NavigatorLink(conn, session, cfg, RunStore(Path(cfg.data)), live, stop)
+    await nav.run(realtime=True, stop=stop, before_step=link.take_commands, after_step=link.publish)

@@ -1,5 +1,7 @@
 """The viser 3D view: the field (rows, plants, headlands), the robot with its camera frustum,
-the driven trajectory and the planned switching path, updated live from the states."""
+the driven trajectory and the switch's planned path, updated live from the states. It draws
+what it is sent: the robot's footprint and camera mount come with the navigator's hello, the
+planned path with each state."""
 
 from __future__ import annotations
 
@@ -14,36 +16,19 @@ def _segments(polyline: np.ndarray) -> np.ndarray:
     return np.stack([polyline[:-1], polyline[1:]], axis=1)
 
 
-def planned_path(field, state) -> np.ndarray | None:
-    """The switching manoeuvre still ahead, in world coordinates (simulation: from the true
-    pose and the field's rows), while the robot is switching rows or near the end of one."""
-    if state is None or state.pose_true is None or state.direction is None:
+def planned_path(state) -> np.ndarray | None:
+    """The switch still ahead as the navigator planned it (the state carries it)."""
+    if state is None or not state.planned_path or len(state.planned_path) < 2:
         return None
-    if state.behaviour != "row_switching" and (state.perception.eor_distance_m is None):
-        return None
-    p = state.pose_true
-    forward = math.cos(p.yaw) >= 0
-    i = int(field.nearest_row(p.x, p.y))
-    x0, x1 = field.row_extent(i)
-    x_end = x1 if forward else x0
-    s = 1.0 if forward else -1.0
-    left_up = forward
-    j = i + (1 if (state.direction == "left") == left_up else -1)
-    if not (0 <= j < field.rows):
-        return None
-    xc = x_end + s * (0.263 + 0.526 + 0.5)
-    y_i, y_j = float(field.row_y(i, x_end)), float(field.row_y(j, x_end))
-    pts = [(p.x, p.y), (xc, y_i), (xc, y_j), (x_end - s * 1.0, y_j)]
-    if state.fsm_state in ("D", "E", "F", "G"):
-        pts = [(p.x, p.y)] + pts[2:]
-    if state.fsm_state == "G":
-        pts = [(p.x, p.y), pts[-1]]
-    return np.array([(x, y, 0.02) for x, y in pts])
+    return np.array([(x, y, 0.02) for x, y in state.planned_path])
 
 
 class FieldScene:
-    def __init__(self, field, host: str = "127.0.0.1", port: int = 8081) -> None:
+    def __init__(self, field, host: str = "127.0.0.1", port: int = 8081, robot: dict | None = None) -> None:
         import viser
+
+        from navigator.geometry import CameraMount
+        from navigator.robot.robot import HEXMAN
 
         self.field = field
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
@@ -70,8 +55,12 @@ class FieldScene:
             colors=(190, 160, 110),
             thickness=0.01,
         )
-        self.robot = sc.add_box("/robot", color=(230, 120, 30), dimensions=(0.526, 0.507, 0.3), position=(0, 0, 0.15))
-        self.frustum = sc.add_camera_frustum("/robot/camera", fov=math.radians(42), aspect=4 / 3, scale=0.25, color=(30, 30, 30))
+        robot = robot or {}
+        length, width = robot.get("length", HEXMAN.length), robot.get("width", HEXMAN.width)
+        self.mount = CameraMount(**robot["camera_mount"]) if robot.get("camera_mount") else CameraMount()
+        self.robot = sc.add_box("/robot", color=(230, 120, 30), dimensions=(length, width, 0.3), position=(0, 0, 0.15))
+        vfov, aspect = robot.get("camera_vfov_deg", 42.0), robot.get("camera_aspect", 4 / 3)
+        self.frustum = sc.add_camera_frustum("/robot/camera", fov=math.radians(vfov), aspect=aspect, scale=0.25, color=(30, 30, 30))
         self._track_handle = None
         self._path_handle = None
         self._last_track = 0.0
@@ -85,9 +74,10 @@ class FieldScene:
         wxyz = (math.cos(half), 0.0, 0.0, math.sin(half))
         self.robot.position = (p.x, p.y, 0.15)
         self.robot.wxyz = wxyz
-        # camera: 0.28 m ahead, 0.75 m up, pitched 17° down; viser frustums look along +z
-        self.frustum.position = (0.28, 0.0, 0.6)  # relative to the box's centre, 0.15 m up
-        self.frustum.wxyz = _camera_wxyz(math.radians(17.0))
+        # the camera where it is mounted (relative to the box's centre, 0.15 m up); viser frustums look along +z
+        m = self.mount
+        self.frustum.position = (m.forward, m.lateral, m.height - 0.15)
+        self.frustum.wxyz = _camera_wxyz(math.radians(m.pitch_deg))
         now = time.monotonic()
         if now - self._last_track > 0.5 and len(snap.history) >= 2:
             self._last_track = now
@@ -95,7 +85,7 @@ class FieldScene:
             if self._track_handle is not None:
                 self._track_handle.remove()
             self._track_handle = self.server.scene.add_line_segments("/trajectory", _segments(h), colors=(220, 50, 50), thickness=0.02)
-            path = planned_path(self.field, st)
+            path = planned_path(st)
             if self._path_handle is not None:
                 self._path_handle.remove()
                 self._path_handle = None

@@ -1,3 +1,4 @@
+import inspect
 import math
 
 import numpy as np
@@ -77,7 +78,14 @@ def test_imu_heading_is_close_to_truth():
 def test_sim_twins_implement_the_protocols_and_clock_is_simulated():
     w = SimWorld.create(load_field_config("tiny"), seed=0)
     cam, odo, drv = SimCamera(w), SimOdometry(w), SimDrive(w)
-    assert isinstance(cam, Camera) and isinstance(odo, Odometry) and isinstance(drv, Drive)
+    for twin, protocol in ((cam, Camera), (odo, Odometry), (drv, Drive)):
+        # every member of the protocol, with the protocol's parameters (isinstance on a
+        # runtime_checkable protocol only checks that the names exist)
+        for name in (n for n in vars(protocol) if not n.startswith("_")):
+            want, have = inspect.getattr_static(protocol, name), inspect.getattr_static(type(twin), name, None)
+            assert have is not None, f"{type(twin).__name__} lacks {name}"
+            if callable(want):
+                assert list(inspect.signature(have).parameters) == list(inspect.signature(want).parameters), name
     drv.send(VelocityCommand(0.3, 0.0))
     w.step(10.0)  # ten simulated seconds, no waiting
     assert w.clock.now() == pytest.approx(10.0)

@@ -9,7 +9,6 @@ import os
 import signal
 import time
 
-import httpx
 import pytest
 
 from tests.serverutil import Server, wait_for
@@ -32,8 +31,10 @@ def test_health_and_state_keys(srv):
     for key in ("mode", "fsm_state", "row_index", "direction", "pose", "cmd", "perception", "navigator_pid", "fps", "recording", "event"):
         assert key in s, key
     assert set(s["pose"]) == {"x", "y", "yaw"} and set(s["cmd"]) == {"v", "w"}
-    for key in ("A", "P_r", "dtheta", "dL", "EOR", "similarity"):
+    for key in ("A", "P_r", "dtheta_deg", "dl_px", "eor_y", "similarity"):
         assert key in s["perception"], key
+    for alias in ("dtheta", "dL", "EOR"):  # one name per value: the aliases were dropped
+        assert alias not in s["perception"], alias
     assert s["mode"] == "idle" and s["navigator_pid"] > 0
 
 
@@ -62,9 +63,12 @@ def test_teleop_values_are_checked(srv):
 def test_start_moves_the_robot_and_pause_resume(srv):
     x0 = srv.state()["pose_true"]["x"]
     r = srv.post("/api/start")
-    assert r.status_code == 200 and r.json()["accepted"]
+    assert r.status_code == 200 and r.json()["accepted"], r.text
     wait_for(lambda: srv.state()["pose_true"]["x"] > x0 + 0.1, timeout=10)
     assert srv.state()["recording"].endswith("run.rrd")
+    # the driven track: the robot's true positions, along the first row (+x), 2 cm or more apart
+    pts = wait_for(lambda: (p := srv.client.get("/api/track").json()["points"]) and len(p) >= 3 and p)
+    assert pts[-1][0] > pts[0][0] and all(abs(b[0] - a[0]) + abs(b[1] - a[1]) > 0.02 for a, b in zip(pts, pts[1:]))
     assert srv.post("/api/pause").status_code == 200
     wait_for(lambda: mode(srv) == "paused" and srv.state()["cmd"]["v"] == 0)
     assert srv.post("/api/pause").status_code == 409  # not in auto any more
@@ -182,7 +186,7 @@ def test_killed_navigator_is_a_fault_within_a_second_and_start_begins_afresh(srv
     assert s["cmd"] == {"v": 0.0, "w": 0.0} and "exited" in s["cause"] and s["navigator_pid"] is None
     assert not s["lamps"]["heartbeat"]
     r = srv.post("/api/start")
-    assert r.status_code == 200 and r.json()["accepted"]
+    assert r.status_code == 200 and r.json()["accepted"], r.text
     s = wait_for(lambda: (st := srv.state())["mode"] == "auto" and st, timeout=30)
     assert s["navigator_pid"] not in (None, pid)
     srv.post("/api/stop")
@@ -275,7 +279,16 @@ def test_the_dashboard_page_is_served(srv):
     assert cfg["max_linear"] == 1.0 and "viser_url" in cfg
     field = srv.client.get("/api/field").json()
     assert len(field["rows"]) == 4
-    assert isinstance(httpx.get(srv.url + "/api/track").json()["points"], list)
+    # what the dashboard draws with comes from the navigator, not from the page
+    from navigator.evaluate.metrics import ROW_DONE
+    from navigator.presentation import STATE_COLOURS, hex_colour
+    from navigator.robot.sim.kinematics import RobotConfig
+    from navigator.runtime import NavigatorConfig
+
+    assert cfg["robot"] == {"length": RobotConfig().length, "width": RobotConfig().width}
+    assert cfg["teleop_timeout_s"] == NavigatorConfig().teleop_timeout
+    assert cfg["colours"]["states"]["G"] == hex_colour(STATE_COLOURS["G"])
+    assert cfg["row_done"]["full_share"] == ROW_DONE.full_share
 
 
 def test_a_run_under_way_when_the_server_stops_is_recorded_as_interrupted(tmp_path):

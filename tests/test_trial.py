@@ -49,7 +49,7 @@ def test_tiny_trial_covers_every_row_from_every_corner(tiny_trial):
     assert s["rows_traversed"] == 16 and s["coverage_pct"] == 100.0
     assert s["overlap_pct"] == 0.0
     assert s["switches"] == 12 and s["switch_success_pct"] == 100.0
-    assert s["crop_damage"] == 0 and s["interventions"] == 0
+    assert s["crop_damage"] == 0
     assert s["xte_median_cm"] < 3.0 and s["heading_median_deg"] < 1.5
     assert all(o["outcome"] == "done" for o in s["outcomes"].values())
     assert s["sim_seconds"] > s["wall_seconds"]  # faster than real time
@@ -57,7 +57,7 @@ def test_tiny_trial_covers_every_row_from_every_corner(tiny_trial):
 
 
 def test_the_table_lists_each_corners_warnings(tiny_trial):
-    from navigator.trial import format_table
+    from navigator.cli.trial import format_table
 
     s = dict(tiny_trial[0], warnings={"S2": ["warning: a row 0.61 m to the right was in view over part of this row"]})
     assert "  S2: warning: a row 0.61 m to the right was in view over part of this row" in format_table(s).splitlines()

@@ -5,8 +5,12 @@ const $ = (id) => document.getElementById(id);
 const state = { last: null, field: null, track: [], timeline: [], plots: [], config: null, teleop: null, manualMine: false };
 const operator = localStorage.getItem("rownav-operator") || `op-${Math.random().toString(36).slice(2, 6)}`;
 localStorage.setItem("rownav-operator", operator);
-const STATE_COLOURS = { following: "#78be5a", A: "#e69f00", B: "#56b4e9", C: "#009e73", D: "#f0e442", E: "#0072b2", F: "#d55e00", G: "#cc79a7",
-  idle: "#aaaaaa", manual: "#4682dc", paused: "#f0c83c", estop: "#dc2828", fault: "#c85014", done: "#2878c8" };
+// the palette, the robot's footprint, the row-done rule and the teleop dead-man time come from
+// /api/config (the navigator's own definitions); the planned path comes with each state
+function colour(label) {
+  const c = (state.config && state.config.colours) || { states: {}, modes: {} };
+  return c.states[label] || c.modes[label] || "#3b4d45";
+}
 
 // ---- token and commands ------------------------------------------------------------------
 function token() { return sessionStorage.getItem("rownav-token") || ""; }
@@ -82,7 +86,8 @@ async function beginTeleop() {
   pad.classList.add("active");
   const send = () => { if (state.teleop) api("/api/teleop", state.teleop, true); };
   send();
-  state.teleopTimer = setInterval(send, 100);  // well inside the 0.3 s dead-man time
+  const deadman = state.config && state.config.teleop_timeout_s;
+  state.teleopTimer = setInterval(send, deadman ? Math.max(50, Math.min(100, 1000 * deadman / 3)) : 100);  // well inside the dead-man time
 }
 function stopTeleop() {
   if (state.teleopTimer) { clearInterval(state.teleopTimer); state.teleopTimer = null; }
@@ -140,7 +145,7 @@ function update(s) {
   $("mode-badge").textContent = mode; $("mode-badge").className = `badge mode-${mode}`;
   const fsm = s.fsm_state ? `switch ${s.fsm_state}` : (s.behaviour || "idle").replace("_", " ");
   $("fsm-badge").textContent = fsm;
-  $("fsm-badge").style.background = STATE_COLOURS[s.fsm_state || (s.behaviour === "row_following" ? "following" : mode)] || "#3b4d45";
+  $("fsm-badge").style.background = colour(s.fsm_state || (s.behaviour === "row_following" ? "following" : mode));
   $("row-index").textContent = `${(s.row_index || 0) + 1}`;
   $("direction").textContent = s.direction ? `${s.direction}${s.direction_source ? " (" + s.direction_source + ")" : ""}` : "–";
   $("event").textContent = s.event || "";
@@ -150,7 +155,7 @@ function update(s) {
   $("fps").textContent = fmt(s.fps, 1);
   $("cmd-v").textContent = fmt(s.cmd.v); $("cmd-w").textContent = fmt(s.cmd.w);
   const p = s.perception || {};
-  $("dtheta").textContent = fmt(p.dtheta, 1); $("dl").textContent = fmt(p.dL, 0);
+  $("dtheta").textContent = fmt(p.dtheta_deg, 1); $("dl").textContent = fmt(p.dl_px, 0);
   $("eor").textContent = p.eor_distance_m != null ? `${fmt(p.eor_distance_m, 1)} m` : "–";
   $("similarity").textContent = fmt(p.similarity, 2);
   $("spacing").textContent = p.row_spacing_m != null ? `${fmt(p.row_spacing_m, 2)} m` : "–";
@@ -166,7 +171,7 @@ function update(s) {
   $("btn-takeover").title = mode === "manual" && !manualMine ? `manual control is held by ${s.manual_by}` : "";
   lightbar(p);
   if (s.t !== undefined && (!prev || s.t !== prev.t)) {
-    state.plots.push([s.t, p.dtheta, p.dL, s.cmd.w]);
+    state.plots.push([s.t, p.dtheta_deg, p.dl_px, s.cmd.w]);
     while (state.plots.length && s.t - state.plots[0][0] > 30) state.plots.shift();
     const label = s.fsm_state || (s.behaviour === "row_following" ? "following" : mode);
     const tl = state.timeline;
@@ -229,7 +234,7 @@ function drawTimeline() {
     const a = Math.max(t0, tl[i][0]), b = i + 1 < tl.length ? tl[i + 1][0] : t1;
     if (b < t0) continue;
     const x0 = (a - t0) / 120 * W, x1 = (b - t0) / 120 * W;
-    g.fillStyle = STATE_COLOURS[tl[i][1]] || "#999"; g.fillRect(x0, 8, Math.max(1, x1 - x0), H - 20);
+    g.fillStyle = colour(tl[i][1]); g.fillRect(x0, 8, Math.max(1, x1 - x0), H - 20);
     if (x1 - x0 > 22) { g.fillStyle = "#000"; g.font = "11px system-ui"; g.fillText(tl[i][1], x0 + 3, H - 16); }
   }
   g.fillStyle = "#555"; g.font = "10px system-ui"; g.fillText("state, last 2 min", 4, H - 2);
@@ -258,10 +263,11 @@ function drawMap() {
   g.stroke();
   const s = state.last; if (!s) return;
   const pt = s.pose_true || s.pose;
-  const path = plannedPath(f, s);
-  if (path) { g.strokeStyle = "#2d6cdf"; g.setLineDash([6, 4]); g.lineWidth = 2; g.beginPath(); path.forEach((p, i) => (i ? g.lineTo(X(p[0]), Y(p[1])) : g.moveTo(X(p[0]), Y(p[1])))); g.stroke(); g.setLineDash([]); }
+  const path = s.planned_path;
+  if (path && path.length >= 2) { g.strokeStyle = "#2d6cdf"; g.setLineDash([6, 4]); g.lineWidth = 2; g.beginPath(); path.forEach((p, i) => (i ? g.lineTo(X(p[0]), Y(p[1])) : g.moveTo(X(p[0]), Y(p[1])))); g.stroke(); g.setLineDash([]); }
   g.save(); g.translate(X(pt.x), Y(pt.y)); g.rotate(-pt.yaw);
-  g.fillStyle = "#e67e22"; g.fillRect(-0.263 * sc, -0.254 * sc, 0.526 * sc, 0.507 * sc);
+  const body = state.config && state.config.robot;
+  if (body) { g.fillStyle = "#e67e22"; g.fillRect(-body.length / 2 * sc, -body.width / 2 * sc, body.length * sc, body.width * sc); }
   g.fillStyle = "#222"; g.beginPath(); g.moveTo(0.35 * sc, 0); g.lineTo(0.15 * sc, -0.12 * sc); g.lineTo(0.15 * sc, 0.12 * sc); g.fill();
   g.restore();
   g.fillStyle = "#555"; g.font = "11px system-ui";
@@ -269,34 +275,19 @@ function drawMap() {
 }
 
 function rowsDone(f) {
-  // a row is done when the driven track covered 90 % of its length within a third of the row spacing
+  // the navigator's rule (/api/config row_done): one pass within a share of the row spacing over a share of the row's length
+  const rule = state.config && state.config.row_done;
+  if (!rule) return f.rows.map(() => false);
   return f.rows.map((r) => {
     const a = Math.min(r[0][0], r[1][0]), b = Math.max(r[0][0], r[1][0]);
-    const bins = new Uint8Array(Math.max(1, Math.ceil((b - a) / 0.1)));
+    const bins = new Uint8Array(Math.max(1, Math.ceil((b - a) / rule.bin_m)));
     for (const p of state.track) {
       if (p[0] < a || p[0] > b) continue;
       const yr = r[0][1] + (r[1][1] - r[0][1]) * (p[0] - r[0][0]) / ((r[1][0] - r[0][0]) || 1);
-      if (Math.abs(p[1] - yr) < f.row_spacing / 3) bins[Math.min(bins.length - 1, Math.floor((p[0] - a) / 0.1))] = 1;
+      if (Math.abs(p[1] - yr) <= f.row_spacing * rule.corridor_share) bins[Math.min(bins.length - 1, Math.floor((p[0] - a) / rule.bin_m))] = 1;
     }
-    return bins.reduce((s, v) => s + v, 0) >= 0.9 * bins.length;
+    return bins.reduce((n, v) => n + v, 0) >= rule.full_share * bins.length;
   });
-}
-
-function plannedPath(f, s) {
-  if (!s.pose_true || !s.direction) return null;
-  if (s.behaviour !== "row_switching" && !(s.perception && s.perception.eor_distance_m)) return null;
-  const p = s.pose_true, fwd = Math.cos(p.yaw) >= 0;
-  let i = 0, best = Infinity;
-  f.rows.forEach((r, k) => { const d = Math.abs(r[0][1] - p.y); if (d < best) { best = d; i = k; } });
-  const j = i + ((s.direction === "left") === fwd ? 1 : -1);
-  if (j < 0 || j >= f.rows.length) return null;
-  const end = fwd ? Math.max(f.rows[i][0][0], f.rows[i][1][0]) : Math.min(f.rows[i][0][0], f.rows[i][1][0]);
-  const sgn = fwd ? 1 : -1, xc = end + sgn * 1.29;
-  const yi = f.rows[i][0][1], yj = f.rows[j][0][1];
-  let pts = [[p.x, p.y], [xc, yi], [xc, yj], [end - sgn * 1.0, yj]];
-  if (["D", "E", "F"].includes(s.fsm_state)) pts = [[p.x, p.y], [xc, yj], [end - sgn * 1.0, yj]];
-  if (s.fsm_state === "G") pts = [[p.x, p.y], [end - sgn * 1.0, yj]];
-  return pts;
 }
 
 function figures(run) {

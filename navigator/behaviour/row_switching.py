@@ -32,6 +32,7 @@ from enum import Enum
 
 from navigator.geometry import Line2D
 from navigator.robot.protocols import Pose2D, VelocityCommand, wrap_angle
+from navigator.robot.robot import HEXMAN
 
 
 def hold_line_command(
@@ -61,7 +62,7 @@ ACTIVE_STATES = [s for s in RowSwitchState if s not in (RowSwitchState.DONE, Row
 
 @dataclass(frozen=True)
 class RowSwitchConfig:
-    robot_length: float = 0.526  # L_R, Hexman Mark-1
+    robot_length: float = HEXMAN.length  # L_R (the navigator sets its robot's)
     clearance: float = 0.5  # m beyond L_R in C: turning on the spot then keeps the wheels off the last plants
     exit_speed: float = 0.2  # A -> B -> C
     cross_speed: float = 0.2  # D -> E

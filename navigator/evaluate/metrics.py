@@ -84,6 +84,23 @@ def track_errors(trajectory: np.ndarray, row: np.ndarray, smoothing_m: float = 0
 
 
 @dataclass(frozen=True)
+class RowDoneRule:
+    """When a row counts as done: one pass stays within ``spacing / corridor_divisor`` of its
+    centre line over at least ``full_share`` of its length (measured in bins of ``bin_m``).
+    The one definition: the trial's figures, a run's figures and the dashboard's map use it."""
+
+    full_share: float = 0.9
+    corridor_divisor: float = 3.0
+    bin_m: float = 0.05
+
+    def corridor(self, spacing: float) -> float:
+        return spacing / self.corridor_divisor
+
+
+ROW_DONE = RowDoneRule()
+
+
+@dataclass(frozen=True)
 class Traversal:
     row: int
     start: int  # index into the trajectory
@@ -92,11 +109,11 @@ class Traversal:
 
     @property
     def full(self) -> bool:
-        return self.coverage >= 0.9
+        return self.coverage >= ROW_DONE.full_share
 
 
 def row_traversals(
-    trajectory: np.ndarray, row: np.ndarray, row_index: int, corridor: float, bin_m: float = 0.05, min_gap: int = 20
+    trajectory: np.ndarray, row: np.ndarray, row_index: int, corridor: float, bin_m: float = ROW_DONE.bin_m, min_gap: int = 20
 ) -> list[Traversal]:
     """Passes of the trajectory along a row: runs of points within ``corridor`` of the centre
     line and between its ends (runs separated by fewer than ``min_gap`` points outside are

@@ -9,6 +9,17 @@ from dataclasses import dataclass
 from navigator.robot.protocols import Camera, Clock, Drive, Odometry, Pose2D
 
 
+@dataclass(frozen=True)
+class RobotBody:
+    """A robot's footprint: what the headland manoeuvre clears and what every view draws."""
+
+    length: float = 0.526  # m, Hexman Mark-1 (the paper's robot)
+    width: float = 0.507  # m
+
+
+HEXMAN = RobotBody()
+
+
 @dataclass
 class Robot:
     camera: Camera
@@ -17,7 +28,8 @@ class Robot:
     clock: Clock
     max_linear: float = 1.0  # m/s
     max_angular: float = 1.5  # rad/s
-    length: float = 0.526  # m, for the headland manoeuvre
+    length: float = HEXMAN.length  # m, for the headland manoeuvre
+    width: float = HEXMAN.width  # m
     advance: Callable[[float], None] | None = None  # simulation only: step the world dt seconds
     ground_truth: Callable[[], Pose2D] | None = None  # simulation only
     name: str = "robot"
@@ -36,6 +48,7 @@ def sim_robot(world) -> Robot:
         max_linear=c.max_linear,
         max_angular=c.max_angular,
         length=c.length,
+        width=c.width,
         advance=world.step,
         ground_truth=lambda: world.robot.pose,
         name="sim",

@@ -14,12 +14,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from navigator.robot.protocols import Pose2D, VelocityCommand, wrap_angle
+from navigator.robot.robot import HEXMAN
 
 
 @dataclass(frozen=True)
 class RobotConfig:
-    length: float = 0.526  # Hexman Mark-1
-    width: float = 0.507
+    length: float = HEXMAN.length
+    width: float = HEXMAN.width
     wheel_width: float = 0.08
     wheelbase: float = 0.34  # front-rear wheel distance
     track: float = 0.42  # left-right wheel centre distance

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import csv
 import math
 import sys
@@ -10,6 +11,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from navigator.cli.common import Help, UsageError, output_folder
 from navigator.robot.protocols import Pose2D, VelocityCommand
 from navigator.robot.sim.field import FieldConfig, generate_field, load_field_config
 from navigator.robot.sim.render import CameraMount, FieldRenderer, default_intrinsics
@@ -112,3 +114,54 @@ def make_dataset(n: int, out: Path, seed: int = 0, size: int = 512, per_field: i
         lab = cv2.resize(r.skeleton, (256, 256), interpolation=cv2.INTER_AREA)
         cv2.imwrite(str(out / "label" / f"{i}.png"), np.where(lab >= 64, 255, 0).astype(np.uint8))
     return 0
+
+
+def cmd_sim_render(args: argparse.Namespace) -> int:
+    from navigator.robot.sim.field import FieldConfigError
+
+    if args.frames < 1:
+        raise UsageError("--frames must be at least 1")
+    if args.fps <= 0:
+        raise UsageError("--fps must be positive")
+    if not 0 < args.speed <= 1.0:
+        raise UsageError("--speed must be in (0, 1] m/s (the robot's top speed is 1 m/s)")
+    out = output_folder(args.out, "--out")
+    try:
+        return render_run(args.field, args.seed, args.frames, out, fps=args.fps, speed=args.speed)
+    except FieldConfigError as exc:
+        raise UsageError(str(exc)) from exc
+
+
+def cmd_sim_dataset(args: argparse.Namespace) -> int:
+
+    if args.n < 1:
+        raise UsageError("--n must be at least 1")
+    if not 64 <= args.size <= 2048:
+        raise UsageError("--size must be between 64 and 2048 pixels")
+    out = output_folder(args.out, "--out")
+    for sub in ("image", "depth", "label"):
+        if (out / sub).exists() and not (out / sub).is_dir():
+            raise UsageError(f"--out {out}: {out / sub} exists and is not a folder")
+    return make_dataset(args.n, out, seed=args.seed, size=args.size)
+
+
+def add_parser(sub) -> None:
+    sim = sub.add_parser(formatter_class=Help, name="sim", help="the simulated field and robot")
+    simsub = sim.add_subparsers(dest="sim_command", metavar="render|dataset", parser_class=argparse.ArgumentParser)
+    r = simsub.add_parser(
+        formatter_class=Help, name="render", help="drive along the first row and write RGB, depth, masks and ground truth"
+    )
+    r.add_argument("--field", default="paper-sugar-beet", help="preset name or TOML file")
+    r.add_argument("--seed", type=int, default=0, help="field seed")
+    r.add_argument("--frames", type=int, default=30, help="frames to write")
+    r.add_argument("--out", required=True, metavar="DIR", help="folder for rgb_i.png, depth_i.npy, mask_i.png and gt.csv")
+    r.add_argument("--fps", type=float, default=30.0, help="camera frame rate (default 30)")
+    r.add_argument("--speed", type=float, default=0.3, help="forward speed, m/s (default 0.3)")
+    r.set_defaults(func=cmd_sim_render)
+    ds = simsub.add_parser(formatter_class=Help, name="dataset", help="a randomised training set in the CRDLD layout")
+    ds.add_argument("--n", type=int, required=True, help="number of frames")
+    ds.add_argument("--out", required=True, metavar="DIR", help="folder for image/, depth/ and label/")
+    ds.add_argument("--seed", type=int, default=0, help="seed of the random fields and poses")
+    ds.add_argument("--size", type=int, default=512, help="image size in pixels a side")
+    ds.set_defaults(func=cmd_sim_dataset)
+

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import csv
 import os
 import sys
@@ -10,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from navigator.cli.common import Help, UsageError, check_threads
 from navigator.perception.imageio import ImageReadError, expand_paths, read_image
 from navigator.perception.pipeline import CSV_COLUMNS, Detection
 
@@ -103,3 +105,62 @@ def run_batch(paths: list[Path], out: Path, grey: bool, process: Callable[[np.nd
         print("rownav: error: no images found", file=sys.stderr)
         return 1
     return 1 if failed else 0
+
+
+def cmd_detect(args: argparse.Namespace) -> int:
+    from navigator.perception.pipeline import Detector, PerceptionConfig
+    from navigator.perception.segment import ModelError
+    from navigator.perception.triangle_scan import TsmConfig
+
+    check_threads(args.threads)
+    overlays = Path(args.overlays) if args.overlays else None
+    try:
+        check_outputs(Path(args.out), overlays)
+        detector = Detector(PerceptionConfig(tsm=TsmConfig.profile(args.tsm_profile)), weights=args.weights, threads=args.threads)
+    except (ModelError, OutputPathError) as exc:
+        raise UsageError(str(exc)) from exc
+    return run_batch([Path(p) for p in args.paths], Path(args.out), grey=False, process=detector, overlays=overlays)
+
+
+def cmd_tsm(args: argparse.Namespace) -> int:
+    from functools import partial
+
+    from navigator.perception.pipeline import PerceptionConfig, analyse_mask
+    from navigator.perception.triangle_scan import TsmConfig
+
+    overlays = Path(args.overlays) if args.overlays else None
+    try:
+        check_outputs(Path(args.out), overlays)
+    except OutputPathError as exc:
+        raise UsageError(str(exc)) from exc
+    process = partial(analyse_mask, cfg=PerceptionConfig(tsm=TsmConfig.profile(args.tsm_profile)))
+    return run_batch([Path(p) for p in args.paths], Path(args.out), grey=True, process=process, overlays=overlays)
+
+
+def add_parser(sub) -> None:
+    d = sub.add_parser(formatter_class=Help, name="detect", help="central crop row, EOR and turning direction of RGB images -> CSV")
+    d.add_argument("paths", nargs="+", metavar="PATH", help="image files or folders of images")
+    d.add_argument("--out", required=True, metavar="FILE.csv", help="the CSV to write (one row per image)")
+    d.add_argument("--weights", default=None, help="ONNX weights (default: the committed model, or $ROWNAV_WEIGHTS)")
+    d.add_argument("--threads", type=int, default=None, help="CPU threads for the network (default: up to 2)")
+    d.add_argument("--overlays", metavar="DIR", help="also write a picture of each result (mask, row line, EOR) there")
+    d.add_argument(
+        "--tsm-profile",
+        choices=["rownav", "paper"],
+        default="rownav",
+        help="TSM variant: rownav (this project's, the default: better on CRDLD) or paper (the published script's parameters)",
+    )
+    d.set_defaults(func=cmd_detect)
+
+    m = sub.add_parser(formatter_class=Help, name="tsm", help="the same CSV from given skeleton masks (white rows on black), no network")
+    m.add_argument("paths", nargs="+", metavar="PATH", help="mask files or folders of masks")
+    m.add_argument("--out", required=True, metavar="FILE.csv", help="the CSV to write (one row per mask)")
+    m.add_argument("--overlays", metavar="DIR", help="also write a picture of each result there")
+    m.add_argument(
+        "--tsm-profile",
+        choices=["rownav", "paper"],
+        default="rownav",
+        help="TSM variant: rownav (this project's, the default: better on CRDLD) or paper (the published script's parameters)",
+    )
+    m.set_defaults(func=cmd_tsm)
+

@@ -1,0 +1,49 @@
+"""What every subcommand shares: the one-line user error, output-folder and thread checks,
+and the help formatter."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+class UsageError(Exception):
+    """A user mistake: reported in one line, exit code 2."""
+
+
+def output_folder(path: str, flag: str) -> Path:
+    """An output folder given on the command line: it may not exist yet, but may not be a file."""
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"{flag} {out} exists and is not a folder")
+    return out
+
+
+def check_threads(n: int | None) -> None:
+    if n is not None and n < 1:
+        raise UsageError("--threads must be at least 1")
+
+
+
+class Help(argparse.HelpFormatter):
+    """Shows each option's default, unless its help already says it or there is none."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        h = action.help or ""
+        d = action.default
+        if "default" in h or d is None or d is False or d is argparse.SUPPRESS or not action.option_strings:
+            return h
+        return f"{h} (default: %(default)s)"
+
+
+
+
+def version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("rownav")
+    except Exception:  # noqa: BLE001 - not installed: running from the source tree
+        return "0.1.0"
+
+

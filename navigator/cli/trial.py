@@ -1,0 +1,121 @@
+"""``rownav trial``: the paper's field experiment in the simulator, printed beside the paper's figures."""
+
+from __future__ import annotations
+
+import argparse
+
+from navigator.cli.common import Help, UsageError, output_folder
+from navigator.evaluate.metrics import TRANSITIONS
+from navigator.evaluate.trial import PAPER
+
+
+def cmd_trial(args: argparse.Namespace) -> int:
+    import json
+
+    from navigator.robot.sim.field import FieldConfigError
+    from navigator.trial import CORNERS, TrialError, TrialOptions, run_trial
+
+    corners = CORNERS if args.corner == "all" else (args.corner,)
+    try:
+        w, h = (int(v) for v in args.camera.lower().split("x"))
+    except ValueError:
+        raise UsageError(f"--camera must look like 320x240, not {args.camera!r}") from None
+    if not (64 <= w <= 1920 and 48 <= h <= 1440):
+        raise UsageError("--camera must be between 64x48 and 1920x1440")
+    if args.fps <= 0 or args.fps > 60:
+        raise UsageError("--fps must be in (0, 60]")
+    if args.rows is not None and args.rows < 1:
+        raise UsageError("--rows must be at least 1")
+    if args.jobs is not None and args.jobs < 1:
+        raise UsageError("--jobs must be at least 1")
+    out = output_folder(args.out, "--out")
+    opts = TrialOptions(
+        field=args.field,
+        seed=args.seed,
+        corners=corners,
+        out=out,
+        camera=(w, h),
+        fps=args.fps,
+        direction=args.direction,
+        rows=args.rows,
+        record=not args.no_record,
+        jobs=args.jobs,
+    )
+    try:
+        result = run_trial(opts)
+    except (FieldConfigError, TrialError) as exc:
+        raise UsageError(str(exc)) from exc
+    if args.json:
+        s = {k: v for k, v in result.summary.items()}
+        print(json.dumps(s))
+    else:
+        print(format_table(result.summary))
+        print(
+            f"\nwrote {out / 'trial.json'}, {out / 'trajectories.png'}"
+            + (f" and {len(result.summary['recordings'])} .rrd" if result.summary["recordings"] else "")
+        )
+    return 0
+
+
+def add_parser(sub) -> None:
+    tr = sub.add_parser(
+        formatter_class=Help,
+        name="trial",
+        help="the paper's field experiment in the simulator: cover the field from each corner",
+        description="Run the field-scale navigation from corners S1-S4 of a simulated field and report coverage, "
+        "overlap, switching success and in-row accuracy beside the paper's figures.",
+    )
+    tr.add_argument("--field", default="paper-sugar-beet", help="preset name or FieldConfig TOML (default: paper-sugar-beet)")
+    tr.add_argument("--seed", type=int, default=0, help="field and robot noise seed (default 0)")
+    tr.add_argument("--corner", default="all", choices=["S1", "S2", "S3", "S4", "all"], help="start corner (default: all)")
+    tr.add_argument("--out", required=True, metavar="DIR", help="folder for trial.json, trajectories.png and the .rrd recordings")
+    tr.add_argument("--json", action="store_true", help="print one JSON object on stdout instead of the table")
+    tr.add_argument("--direction", choices=["left", "right"], default=None, help="initial turn (default: from O_F)")
+    tr.add_argument("--rows", type=int, default=None, help="rows to cover (default: the last row is found by O_F)")
+    tr.add_argument("--camera", default="320x240", help="camera resolution WxH (default 320x240)")
+    tr.add_argument("--fps", type=float, default=10.0, help="camera frames (navigator steps) per second (default 10)")
+    tr.add_argument("--jobs", type=int, default=None, help="parallel processes (default: one per core)")
+    tr.add_argument("--no-record", action="store_true", help="write no rerun recordings")
+    tr.set_defaults(func=cmd_trial)
+
+
+
+def format_table(s: dict) -> str:
+    def f(v, unit="", nd=1):
+        return "-" if v is None else f"{v:.{nd}f}{unit}"
+
+    lines = [
+        f"rownav trial: field {s['field']}, seed {s['seed']}, corners {' '.join(s['corners'])}",
+        "",
+        f"{'':26s}{'rownav':>12s}{'paper':>12s}",
+        f"{'field coverage':26s}{f(s['coverage_pct'], ' %'):>12s}{f(PAPER['coverage_pct'], ' %'):>12s}",
+        f"{'overlap':26s}{f(s['overlap_pct'], ' %'):>12s}{f(PAPER['overlap_pct'], ' %'):>12s}",
+        f"{'switching success':26s}{f(s['switch_success_pct'], ' %'):>12s}{f(PAPER['switch_success_pct'], ' %'):>12s}",
+        f"{'median cross-track':26s}{f(s['xte_median_cm'], ' cm', 2):>12s}{f(PAPER['xte_median_cm'], ' cm', 2):>12s}",
+        f"{'median heading error':26s}{f(s['heading_median_deg'], '°', 2):>12s}{f(PAPER['heading_median_deg'], '°', 2):>12s}",
+        f"{'rows traversed':26s}{s['rows_traversed']:>8d}/{s['rows_total']:<3d}",
+        f"{'switches':26s}{s['switches']:>12d}",
+        f"{'crop damage (plants)':26s}{s['crop_damage']:>12d}",
+        f"{'interventions':26s}{s['interventions']:>12d}",
+        f"{'robot time / wall time':26s}{s['sim_seconds']:>10.0f} s / {s['wall_seconds']:.0f} s",
+        "",
+        "row switching, per transition (median error, median absolute error, alpha):",
+    ]
+    for t in TRANSITIONS:
+        r = s["transitions"][t]
+        if r["n"]:
+            lines.append(
+                f"  {t:6s} {r['median']:+8.2f} {r['unit']:3s} {r['median_abs']:8.2f} {r['unit']:3s} {r['alpha_pct']:+8.2f} %   (n={r['n']})"
+            )
+    lines.append("")
+    for c, o in s["outcomes"].items():
+        lines.append(f"  {c}: {o['outcome']} - {o['cause']}")
+    for c, warnings in s.get("warnings", {}).items():
+        for w in warnings:
+            lines.append(f"  {c}: {w}")
+    if s["failures"]:
+        lines.append("failures:")
+        for fl in s["failures"]:
+            where = f"row {fl['row']}" if fl["row"] else "run"
+            lines.append(f"  {fl['corner']} {where}: {fl['cause']}")
+    return "\n".join(lines)

@@ -1,0 +1,45 @@
+"""How states are shown: the one palette of the FSM states and modes, and the label a state
+carries on a timeline. The recordings use it; the supervisor serves it to the dashboard."""
+
+from __future__ import annotations
+
+from navigator.messages import Behaviour
+
+STATE_COLOURS: dict[str, tuple[int, int, int]] = {
+    "A": (230, 159, 0),
+    "B": (86, 180, 233),
+    "C": (0, 158, 115),
+    "D": (240, 228, 66),
+    "E": (0, 114, 178),
+    "F": (213, 94, 0),
+    "G": (204, 121, 167),
+    "following": (120, 190, 90),
+    "idle": (170, 170, 170),
+    "manual": (70, 130, 220),
+    "done": (40, 120, 200),
+}
+MODE_COLOURS: dict[str, tuple[int, int, int]] = {
+    "idle": (150, 150, 150),
+    "auto": (60, 170, 80),
+    "paused": (240, 200, 60),
+    "manual": (70, 130, 220),
+    "estop": (220, 40, 40),
+    "fault": (200, 80, 20),
+    "done": (40, 120, 200),
+}
+
+
+def state_label(fsm_state: str | None, behaviour: Behaviour | str) -> str:
+    """A state's label on a timeline: the switch's A..G, else what the navigator is doing."""
+    if fsm_state:
+        return fsm_state
+    return {Behaviour.ROW_FOLLOWING: "following", Behaviour.MANUAL: "manual", Behaviour.DONE: "done"}.get(Behaviour(behaviour), "idle")
+
+
+def hex_colour(rgb: tuple[int, int, int]) -> str:
+    return "#{:02x}{:02x}{:02x}".format(*rgb)
+
+
+def palette() -> dict[str, dict[str, str]]:
+    """Both palettes as CSS colours, as /api/config serves them."""
+    return {"states": {k: hex_colour(v) for k, v in STATE_COLOURS.items()}, "modes": {k: hex_colour(v) for k, v in MODE_COLOURS.items()}}

@@ -1,0 +1,82 @@
+"""What the routes share, injected with ``Depends``: the supervisor, the run store, the
+settings, the optional views, and the token and operator checks of control requests."""
+
+from __future__ import annotations
+
+import hmac
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated
+
+from fastapi import Depends, Header, HTTPException, Request
+
+from server.runs import RunStore
+from server.supervisor import Supervisor
+
+
+@dataclass(frozen=True)
+class ServeSettings:
+    token: str
+    data: Path = Path("runs")
+    field: str = "paper-sugar-beet"
+    seed: int = 0
+    direction: str | None = None  # initial turn (None: from O_F)
+    rows: int | None = None  # rows to cover (None: the last row is found by O_F)
+    host: str = "127.0.0.1"
+    port: int = 8000
+    viser_port: int | None = 8081
+    rerun_web_port: int | None = 9090
+    rerun_grpc_port: int | None = 9876
+    camera: tuple[int, int] = (480, 360)
+    fps: float = 10.0
+    max_linear: float = 1.0
+    max_angular: float = 1.5
+    heartbeat_timeout: float = 1.0
+    record: bool = True
+
+
+@dataclass
+class Views:
+    """The optional views beside the dashboard (each may be off or fail to start)."""
+
+    scene: object | None = None  # the viser scene
+    scene_error: str | None = None
+    rerun_web_port: int | None = None
+
+
+def supervisor(request: Request) -> Supervisor:
+    return request.app.state.supervisor
+
+
+def store(request: Request) -> RunStore:
+    return request.app.state.store
+
+
+def settings(request: Request) -> ServeSettings:
+    return request.app.state.settings
+
+
+def views(request: Request) -> Views:
+    return request.app.state.views
+
+
+def authorised(request: Request, authorization: str | None = Header(default=None)) -> None:
+    """Control needs ``Authorization: Bearer <token>``, compared in constant time."""
+    given = ""
+    if authorization and authorization.lower().startswith("bearer "):
+        given = authorization[7:].strip()
+    token = request.app.state.settings.token
+    if not given or not hmac.compare_digest(given.encode(), token.encode()):
+        raise HTTPException(status_code=401, detail="missing or wrong token", headers={"WWW-Authenticate": "Bearer"})
+
+
+def operator(request: Request, x_operator: str | None = Header(default=None)) -> str:
+    name = (x_operator or "").strip()[:40]
+    return name or (request.client.host if request.client else "operator")
+
+
+SupervisorDep = Annotated[Supervisor, Depends(supervisor)]
+StoreDep = Annotated[RunStore, Depends(store)]
+SettingsDep = Annotated[ServeSettings, Depends(settings)]
+ViewsDep = Annotated[Views, Depends(views)]
+OperatorDep = Annotated[str, Depends(operator)]

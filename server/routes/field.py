@@ -1,0 +1,65 @@
+"""What the dashboard draws and how: the field, the driven track, and the constants it draws
+with (robot footprint, palette, the row-done rule, the teleop dead-man time), all from the
+navigator: nothing is defined twice."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, HTTPException, Request
+
+from navigator.evaluate.metrics import ROW_DONE
+from navigator.presentation import palette
+from navigator.robot.robot import HEXMAN
+from server import deps
+
+router = APIRouter()
+
+
+@router.get("/api/config")
+async def get_config(
+    request: Request,
+    sup: deps.SupervisorDep,
+    settings: deps.SettingsDep,
+    views: deps.ViewsDep,
+) -> dict:
+    host = request.url.hostname or settings.host
+    rerun_url = None
+    if views.rerun_web_port and settings.rerun_grpc_port:
+        grpc = f"rerun+http://{host}:{settings.rerun_grpc_port}/proxy"
+        rerun_url = f"http://{host}:{views.rerun_web_port}/?url={grpc}"
+    hello = sup.snap.hello or {}
+    robot = hello.get("robot") or {"length": HEXMAN.length, "width": HEXMAN.width}
+    return {
+        "field": settings.field,
+        "seed": settings.seed,
+        "fps": settings.fps,
+        "max_linear": settings.max_linear,
+        "max_angular": settings.max_angular,
+        "viser_url": f"http://{host}:{views.scene.port}" if views.scene is not None else None,
+        "rerun_url": rerun_url,
+        "teleop_timeout_s": hello.get("teleop_timeout_s"),
+        "robot": {"length": robot["length"], "width": robot["width"]},
+        "colours": palette(),
+        "row_done": {"full_share": ROW_DONE.full_share, "corridor_share": 1 / ROW_DONE.corridor_divisor, "bin_m": ROW_DONE.bin_m},
+    }
+
+
+@router.get("/api/field")
+async def get_field(sup: deps.SupervisorDep) -> dict:
+    hello = sup.snap.hello
+    if hello is None:
+        raise HTTPException(status_code=503, detail="navigator starting")
+    from navigator.robot.sim.field import FieldConfig, generate_field
+
+    f = generate_field(FieldConfig(**hello["field"]), hello["seed"])
+    rows = []
+    for i in range(f.rows):
+        a, b = f.row_extent(i)
+        rows.append([[round(a, 3), round(float(f.row_y(i, a)), 3)], [round(b, 3), round(float(f.row_y(i, b)), 3)]])
+    c = f.config
+    spans = {"row_spacing": c.row_spacing, "row_length": c.row_length, "headland": c.headland, "verge": c.verge}
+    return {"rows": rows, **spans, "name": c.name}
+
+
+@router.get("/api/track")
+async def get_track(sup: deps.SupervisorDep) -> dict:
+    return {"points": [[round(x, 3), round(y, 3)] for _, x, y in sup.snap.history]}
