@@ -16,7 +16,6 @@ dead-man timeout on the robot's clock); ``resume``/``release`` continue it from 
 from __future__ import annotations
 
 import asyncio
-import math
 import time
 from collections import deque
 from collections.abc import Callable
@@ -30,22 +29,13 @@ from navigator.messages import (
     CmdMsg,
     Command,
     CommandResult,
-    EStop,
-    EStopReset,
     Mode,
     NavigatorState,
-    Pause,
-    PerceptionMsg,
-    PoseMsg,
-    Release,
-    Resume,
-    Start,
-    Stop,
-    Takeover,
-    Teleop,
     TimingsMsg,
 )
-from navigator.robot.protocols import CameraFrame, Pose2D, VelocityCommand
+from navigator.modes import ModeMachine
+from navigator.reporting import in_frame_of, perception_msg, pose_msg
+from navigator.robot.protocols import CameraFrame, VelocityCommand
 from navigator.robot.robot import Robot
 
 
@@ -57,28 +47,6 @@ class NavigatorConfig:
     teleop_timeout: float = 0.3  # s of robot time without a teleop command -> zero velocity
     always_capture: bool = False  # capture and detect every step (live views), not only when a behaviour needs it
     events_kept: int = 200
-
-
-def _pose_msg(p: Pose2D) -> PoseMsg:
-    return PoseMsg(x=p.x, y=p.y, yaw=p.yaw)
-
-
-def _in_frame_of(points: list[tuple[float, float]], pose: Pose2D, truth: Pose2D | None) -> list[tuple[float, float]]:
-    """Points of the odometry frame in the frame the views draw the robot in: the true one when
-    simulated (moved by the current odometry error), else the odometry frame itself."""
-    if truth is None:
-        return [(float(x), float(y)) for x, y in points]
-    dyaw = truth.yaw - pose.yaw
-    c, s = math.cos(dyaw), math.sin(dyaw)
-    out = []
-    for x, y in points:
-        dx, dy = x - pose.x, y - pose.y
-        out.append((truth.x + c * dx - s * dy, truth.y + s * dx + c * dy))
-    return out
-
-
-def _num(v: float | None) -> float | None:
-    return None if v is None or not math.isfinite(v) else float(v)
 
 
 class Navigator:
@@ -95,21 +63,16 @@ class Navigator:
         self._detector = detector
         self.recorder = recorder
         self._similarity_factory = similarity_factory
-        self.mode = Mode.IDLE
+        self.modes = ModeMachine(robot.max_linear, robot.max_angular)
         self.automation: FieldNavigator | None = None
         self.estimator = PoseEstimator(config.heading)
         self.events: deque[tuple[float, Event]] = deque(maxlen=config.events_kept)
         self.warning: str | None = None
-        self.cause: str | None = None
-        self.manual_by: str | None = None
         self.rows_done = 0
         self.state: NavigatorState | None = None
         self._subscribers: list[Callable[[NavigatorState], None]] = []
-        self._teleop: VelocityCommand = VelocityCommand.stop()
-        self._teleop_t = -math.inf
         self._needs_frame = True
         self._last_step_t: float | None = None
-        self._resume_pending = False
         self.last_frame: CameraFrame | None = None
         self.last_detection = None
         self.note("navigator ready")
@@ -137,87 +100,31 @@ class Navigator:
     def last_event(self) -> str:
         return self.events[-1][1].text if self.events else ""
 
-    # -- commands -------------------------------------------------------------------------------
+    # -- modes ---------------------------------------------------------------------------------
+    @property
+    def mode(self) -> Mode:
+        return self.modes.mode
+
+    @property
+    def cause(self) -> str | None:
+        return self.modes.cause
+
+    @property
+    def manual_by(self) -> str | None:
+        return self.modes.manual_by
+
     def submit(self, cmd: Command) -> CommandResult:
         """Apply a command now (mode changes are immediate; the drive follows at the next step,
         except an e-stop, which stops the drive at once)."""
-        ok, msg = self._apply(cmd)
-        if ok:
-            self.note(msg)
-        return CommandResult(accepted=ok, mode=self.mode, message=msg)
-
-    def _end_automation(self, mode: Mode, cause: str) -> None:
-        self.mode = mode
-        self.cause = cause
-        self.automation = None
-        self.manual_by = None
-        self.robot.drive.stop()
-
-    def _apply(self, cmd: Command) -> tuple[bool, str]:
-        m = self.mode
-        if isinstance(cmd, EStop):
-            if m is Mode.ESTOP:
-                return True, "e-stop already latched"
-            self._end_automation(Mode.ESTOP, f"emergency stop by {cmd.source}")
-            return True, f"EMERGENCY STOP by {cmd.source}: latched until reset"
-        if m is Mode.ESTOP:
-            if isinstance(cmd, EStopReset):
-                self.mode = Mode.IDLE
-                return True, f"e-stop reset by {cmd.source}"
-            return False, "e-stop latched: reset it first"
-        if isinstance(cmd, EStopReset):
-            return False, "no e-stop to reset"
-        if isinstance(cmd, Start):
-            if m in (Mode.AUTO, Mode.PAUSED, Mode.MANUAL) and self.automation is not None:
-                return False, f"already running ({m.value}): stop it first"
+        t = self.modes.apply(cmd, self.automation is not None, self.robot.clock.now())
+        if t.end:
+            self.automation = None
+            self.robot.drive.stop()
+        if t.begin:
             self._begin_automation()
-            return True, f"started by {cmd.source}"
-        if isinstance(cmd, Stop):
-            if m in (Mode.IDLE,):
-                return False, "nothing to stop"
-            self._end_automation(Mode.IDLE, f"stopped by {cmd.source}")
-            return True, f"stopped by {cmd.source}"
-        if isinstance(cmd, Pause):
-            if m is not Mode.AUTO:
-                return False, f"cannot pause in {m.value}"
-            self.mode = Mode.PAUSED
-            return True, f"paused by {cmd.source}"
-        if isinstance(cmd, Resume):
-            if m is not Mode.PAUSED:
-                return False, f"cannot resume in {m.value}"
-            self.mode = Mode.AUTO
-            self._resume_pending = True
-            return True, f"resumed by {cmd.source}"
-        if isinstance(cmd, Takeover):
-            if m is Mode.MANUAL:
-                if self.manual_by == cmd.source:
-                    return True, f"{cmd.source} already has manual control"
-                return False, f"manual control is held by {self.manual_by}"
-            self.mode = Mode.MANUAL
-            self.manual_by = cmd.source
-            self._teleop, self._teleop_t = VelocityCommand.stop(), -math.inf
-            return True, f"manual control: {cmd.source}"
-        if isinstance(cmd, Release):
-            if m is not Mode.MANUAL:
-                return False, "not in manual mode"
-            self.manual_by = None
-            if self.automation is not None:
-                self.mode = Mode.AUTO
-                self._resume_pending = True
-                return True, f"released by {cmd.source}: automation resumes"
-            self.mode = Mode.IDLE
-            return True, f"released by {cmd.source}"
-        if isinstance(cmd, Teleop):
-            if m is not Mode.MANUAL:
-                return False, "teleop ignored: not in manual mode (take over first)"
-            if self.manual_by is not None and cmd.source != self.manual_by:
-                return False, f"teleop ignored: manual control is held by {self.manual_by}"
-            r = self.robot
-            v = max(-r.max_linear, min(r.max_linear, cmd.v))
-            w = max(-r.max_angular, min(r.max_angular, cmd.w))
-            self._teleop, self._teleop_t = VelocityCommand(v, w), self.robot.clock.now()
-            return True, "teleop"
-        return False, f"unknown command {cmd!r}"
+        if t.accepted:
+            self.note(t.message)
+        return CommandResult(accepted=t.accepted, mode=self.mode, message=t.message)
 
     def _begin_automation(self) -> None:
         self.warning = None
@@ -230,8 +137,6 @@ class Navigator:
             fcfg = replace(fcfg, switch=replace(fcfg.switch, robot_length=self.robot.length))
         self.automation = FieldNavigator(cam.intrinsics, cam.mount, fcfg, similarity=sim)
         self.estimator.reset()
-        self.mode = Mode.AUTO
-        self.cause = None
         self.rows_done = 0
         self._needs_frame = True
         self._last_step_t = None
@@ -266,9 +171,9 @@ class Navigator:
         cmd = VelocityCommand.stop()
         if auto:
             assert self.automation is not None
-            if self._resume_pending:
+            if self.modes.resume_pending:
                 self.automation.on_resume(pose)
-                self._resume_pending = False
+                self.modes.resume_pending = False
             t2 = time.perf_counter()
             out = self.automation.step(dt, pose, frame, det)
             t_beh = (time.perf_counter() - t2) * 1000
@@ -278,14 +183,13 @@ class Navigator:
             cmd = out.cmd
             self._needs_frame = out.needs_frame
             if out.outcome is Outcome.DONE:
-                self.mode, self.cause = Mode.DONE, "field complete"
+                self.modes.mode, self.modes.cause = Mode.DONE, "field complete"
                 cmd = VelocityCommand.stop()
             elif out.outcome is Outcome.FAILED:
-                self.mode, self.cause = Mode.FAULT, out.failure
+                self.modes.mode, self.modes.cause = Mode.FAULT, out.failure
                 cmd = VelocityCommand.stop()
         elif self.mode is Mode.MANUAL:
-            if now - self._teleop_t <= cfg.teleop_timeout:
-                cmd = self._teleop
+            cmd = self.modes.teleop_command(now, cfg.teleop_timeout)
         r.drive.send(cmd)
         self.last_frame, self.last_detection = frame, det
         state = self._state(now, frame, det, pose, reading.pose, cmd, TimingsMsg(capture_ms=t_cap, perception_ms=t_det, behaviour_ms=t_beh))
@@ -299,52 +203,7 @@ class Navigator:
     def _state(self, now, frame, det, pose, odom, cmd, timings) -> NavigatorState:
         a = self.automation
         st = a.status if a is not None else None
-        perc = PerceptionMsg()
-        if det is not None:
-            ln = det.line
-            perc = PerceptionMsg(
-                row_found=ln.found,
-                A=(_num(ln.anchor_x), _num(ln.anchor_y)) if ln.found else None,
-                P_r=(_num(ln.bottom_x), float(det.height - 1)) if ln.found else None,
-                top_x=_num(ln.top_x) if ln.found else None,
-                dtheta_deg=_num(ln.angle_deg) if ln.found else None,
-                dl_px=_num(ln.offset_px) if ln.found else None,
-                eor_y=_num(det.eor_y),
-                o_f=_num(det.turn.o_f) if math.isfinite(det.turn.o_f) else None,
-                turn=det.turn.turn,
-                image_size=(det.width, det.height),
-            )
-        if st is not None and det is not None and st.view is not None:
-            v = st.view  # the row the behaviour trusts (TSM's, or tracked when TSM jumped to a neighbour)
-            perc = perc.model_copy(
-                update=dict(
-                    row_found=True,
-                    A=(_num(v.line.anchor_x), _num(v.line.anchor_y)),
-                    P_r=(_num(v.line.bottom_x), float(det.height - 1)),
-                    top_x=_num(v.line.top_x),
-                    dtheta_deg=_num(v.line.angle_deg),
-                    dl_px=_num(v.line.offset_px),
-                    eor_y=_num(v.eor_y),
-                    row_source=v.source,
-                )
-            )
-        elif st is not None and det is not None:
-            perc = perc.model_copy(
-                update=dict(row_found=False, row_source=None, A=None, P_r=None, top_x=None, dtheta_deg=None, dl_px=None, eor_y=None)
-            )
-        if st is not None:
-            perc = perc.model_copy(
-                update=dict(
-                    eor_distance_m=st.eor_distance if det is not None else None,
-                    eor_doubted=st.eor_doubted,
-                    lateral_m=st.lateral_m if det is not None else None,
-                    heading_error_deg=st.heading_error_deg if det is not None else None,
-                    reentry=st.reentry_px,
-                    d_r=st.d_r,
-                    row_spacing_m=a.row_spacing,
-                    similarity=st.similarity,
-                )
-            )
+        perc = perception_msg(det, st, a.row_spacing if a is not None else None)
         if self.mode is Mode.MANUAL:
             behaviour = Behaviour.MANUAL
         elif st is not None:
@@ -365,9 +224,9 @@ class Navigator:
             rows_done=self.rows_done,
             direction=st.direction if st is not None else None,
             direction_source=st.direction_source if st is not None else None,
-            pose=_pose_msg(pose),
-            pose_odom=_pose_msg(odom),
-            pose_true=_pose_msg(gt) if gt is not None else None,
+            pose=pose_msg(pose),
+            pose_odom=pose_msg(odom),
+            pose_true=pose_msg(gt) if gt is not None else None,
             cmd=CmdMsg(v=cmd.linear, w=cmd.angular),
             perception=perc,
             timings=timings,
@@ -375,7 +234,7 @@ class Navigator:
             warning=self.warning,
             cause=self.cause,
             manual_by=self.manual_by,
-            planned_path=_in_frame_of(plan, pose, gt) if plan else None,
+            planned_path=in_frame_of(plan, pose, gt) if plan else None,
         )
 
     # -- loops ---------------------------------------------------------------------------------

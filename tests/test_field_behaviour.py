@@ -281,7 +281,7 @@ def test_a_new_row_off_the_aimed_line_by_less_than_the_reentry_gate_is_taken():
     _new_row_after_switch(nav, aimed_lateral=0.2)
     follow(nav, nav.config.row_prior_frames + 5)
     assert nav.status.follow_status == "tracking"
-    assert abs(nav.row_line.line().point[1]) < 0.02  # the row line is now the row's own, not the aimed one
+    assert abs(nav.following.row_line.line().point[1]) < 0.02  # the row line is now the row's own, not the aimed one
 
 
 def test_once_the_row_is_known_the_narrow_gate_applies():
@@ -302,7 +302,7 @@ def test_a_new_row_slanted_against_the_last_rows_direction_is_not_taken():
     for _ in range(nav.config.row_prior_frames + 5):
         follow(nav, 1, slanted)
         assert nav.status.view is None
-    assert abs(nav.row_line.line().heading) < 1e-9
+    assert abs(nav.following.row_line.line().heading) < 1e-9
 
 
 def _in_g_reenter(nav: FieldNavigator, d_r: float = 0.6) -> Pose2D:

@@ -45,6 +45,17 @@ def hold_line_command(
     return VelocityCommand(v, max(-0.5, min(0.5, heading_gain * err)))
 
 
+def turn_command(pose: Pose2D, target: float, c: RowSwitchConfig) -> tuple[VelocityCommand, bool]:
+    """Turn on the spot towards heading ``target``; True once within the tolerance."""
+    err = wrap_angle(target - pose.yaw)
+    if abs(err) < math.radians(c.turn_tolerance_deg):
+        return VelocityCommand.stop(), True
+    w = max(-c.turn_rate, min(c.turn_rate, c.turn_gain * err))
+    if abs(w) < c.turn_min_rate:
+        w = math.copysign(c.turn_min_rate, err)
+    return VelocityCommand(0.0, w), False
+
+
 class RowSwitchState(str, Enum):
     A_EOR_DETECTED = "A"
     B_EXIT_ROW = "B"
@@ -173,29 +184,6 @@ class RowSwitcher:
         c = self.config
         return self.eor_along - c.robot_length / 2 + c.robot_length + c.clearance
 
-    def planned_path(self, pose: Pose2D) -> list[tuple[float, float]]:
-        """The manoeuvre still ahead as a polyline from ``pose`` (odometry frame): out of the row
-        to C, across to the next row's line (d_r as E will drive it on odometry) and into it.
-        Before d_r is known, the crossing uses the plan's fallback or the row spacing."""
-        if not self.active:
-            return []
-        S, line = RowSwitchState, self.row_line
-        d_r = self.d_r if self.d_r is not None else (self.plan.fallback_dr or self.plan.spacing)
-        here = (pose.x, pose.y)
-        exit_point = line.at(self.exit_along)
-        if self.plan.finish:
-            return [here, exit_point] if self.state in (S.A_EOR_DETECTED, S.B_EXIT_ROW, S.C_ENTER_HEADLAND) else [here]
-        if d_r is None:
-            return [here, exit_point]
-        next_line = line.shifted(self.sign * d_r * self.plan.cross_scale)
-        crossed = next_line.at(self.exit_along)
-        entered = next_line.at(self.eor_along - self.config.blind_entry)
-        if self.state in (S.A_EOR_DETECTED, S.B_EXIT_ROW, S.C_ENTER_HEADLAND):
-            return [here, exit_point, crossed, entered]
-        if self.state in (S.D_TURN_1, S.E_CROSS):
-            return [here, crossed, entered]
-        return [here, entered]
-
     @property
     def eor_along(self) -> float:
         return self.plan.eor_along if self._eor_refined is None else self._eor_refined
@@ -242,16 +230,6 @@ class RowSwitcher:
     def _hold_heading(self, pose: Pose2D, heading: float, v: float) -> VelocityCommand:
         err = wrap_angle(heading - pose.yaw)
         return VelocityCommand(v, max(-0.5, min(0.5, self.config.heading_gain * err)))
-
-    def _turn(self, pose: Pose2D, target: float) -> tuple[VelocityCommand, bool]:
-        c = self.config
-        err = wrap_angle(target - pose.yaw)
-        if abs(err) < math.radians(c.turn_tolerance_deg):
-            return VelocityCommand.stop(), True
-        w = max(-c.turn_rate, min(c.turn_rate, c.turn_gain * err))
-        if abs(w) < c.turn_min_rate:
-            w = math.copysign(c.turn_min_rate, err)
-        return VelocityCommand(0.0, w), False
 
     def enter(self, state: RowSwitchState, pose: Pose2D) -> None:
         """Go to ``state`` now, at ``pose`` (the start of its leg)."""
@@ -365,7 +343,7 @@ class RowSwitcher:
 
     def _turn_1(self, inp: SwitchInput) -> SwitchOutput:
         target = wrap_angle(self.plan.row_heading + self.sign * math.pi / 2)
-        cmd, done = self._turn(inp.pose, target)
+        cmd, done = turn_command(inp.pose, target, self.config)
         if done:
             self.enter(RowSwitchState.E_CROSS, inp.pose)
             shift = self.sign * self.lateral(inp.pose)
@@ -387,7 +365,7 @@ class RowSwitcher:
 
     def _turn_2(self, inp: SwitchInput) -> SwitchOutput:
         target = wrap_angle(self.plan.row_heading + math.pi)
-        cmd, done = self._turn(inp.pose, target)
+        cmd, done = turn_command(inp.pose, target, self.config)
         if done:
             self.enter(RowSwitchState.G_REENTER, inp.pose)
             self._g_start_along = self.along(inp.pose)
@@ -416,3 +394,27 @@ class RowSwitcher:
             return SwitchOutput(VelocityCommand(c.reentry_speed, inp.steer), self.state)
         heading = wrap_angle(self.plan.row_heading + math.pi)
         return SwitchOutput(self._hold_line(p, heading, self.sign * self.d_r, c.reentry_speed * 0.75), self.state)
+
+
+def planned_path(sw: RowSwitcher, pose: Pose2D) -> list[tuple[float, float]]:
+    """The manoeuvre still ahead as a polyline from ``pose`` (odometry frame): out of the row
+    to C, across to the next row's line (d_r as E will drive it on odometry) and into it.
+    Before d_r is known, the crossing uses the plan's fallback or the row spacing."""
+    if not sw.active:
+        return []
+    S, line = RowSwitchState, sw.row_line
+    d_r = sw.d_r if sw.d_r is not None else (sw.plan.fallback_dr or sw.plan.spacing)
+    here = (pose.x, pose.y)
+    exit_point = line.at(sw.exit_along)
+    if sw.plan.finish:
+        return [here, exit_point] if sw.state in (S.A_EOR_DETECTED, S.B_EXIT_ROW, S.C_ENTER_HEADLAND) else [here]
+    if d_r is None:
+        return [here, exit_point]
+    next_line = line.shifted(sw.sign * d_r * sw.plan.cross_scale)
+    crossed = next_line.at(sw.exit_along)
+    entered = next_line.at(sw.eor_along - sw.config.blind_entry)
+    if sw.state in (S.A_EOR_DETECTED, S.B_EXIT_ROW, S.C_ENTER_HEADLAND):
+        return [here, exit_point, crossed, entered]
+    if sw.state in (S.D_TURN_1, S.E_CROSS):
+        return [here, crossed, entered]
+    return [here, entered]

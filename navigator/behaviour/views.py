@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from navigator.control.row_following import RowFollower
@@ -93,3 +94,16 @@ def on_expected_line(follower: RowFollower, ground: GroundView, pose, det: Detec
     if found is None or not follower.plausible(found.line):
         return None
     return RowView.of(found, "expected", det)
+
+
+def reentry_in_odometry(ground: GroundView, pose, frame, det: Detection | None, view: RowView | None, side: str):
+    """The next row's re-entry point R of this frame in the odometry frame and its image pixel,
+    or (None, None)."""
+    if frame is None or det is None or det.mask is None or view is None or view.mask_line is None or view.eor_y is None:
+        return None, None
+    r = det.reentry(view.mask_line, view.eor_y, side, frame.depth, frame.intrinsics)
+    if not r.found or r.point_3d is None:
+        return None, None
+    fx, fy, _ = ground.mount.to_robot(r.point_3d)
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    return (pose.x + c * fx - s * fy, pose.y + s * fx + c * fy), det.point_to_image(r.x, r.y)

@@ -302,20 +302,9 @@ def _batches(n: int, draws: int, batch: int, rng: np.random.Generator, weights: 
     return [order[i : i + batch] for i in range(0, draws - batch + 1, batch)]
 
 
-def train(cfg: TrainConfig) -> dict:
-    import torch
-    from torch.nn import functional as F
-
-    from navigator.perception.segment import export_onnx, to_tensor
-    from navigator.perception.unet import RowUNet, count_parameters
-
-    torch.manual_seed(cfg.seed)
-    random.seed(cfg.seed)
-    rng = np.random.default_rng(cfg.seed)
-    torch.set_num_threads(cfg.threads)
-    torch.use_deterministic_algorithms(True, warn_only=True)
-
-    t_start = time.time()
+def _training_data(cfg: TrainConfig):
+    """The frames of every --data folder with their sampling weights, and the vegetation patches
+    pasted as verges and weeds. An epoch is as many draws as the first folder has frames."""
     parts, weights = [], []
     emphasised = np.zeros(0, bool)
     for i, folder in enumerate(cfg.data):
@@ -335,7 +324,6 @@ def train(cfg: TrainConfig) -> dict:
     images = np.concatenate([p[0] for p in parts])
     labels = np.concatenate([p[1] for p in parts])
     sample_w = np.concatenate(weights)
-    val = load_split(cfg.val, cfg.limit, cfg.input_size) if cfg.val else None
     patches = vegetation_patches(parts[0][0], seed=cfg.seed) if cfg.verge_paste > 0 or cfg.weed_paste > 0 else None
     weeds = patches
     if cfg.weed_paste > 0 and emphasised.any():
@@ -343,29 +331,93 @@ def train(cfg: TrainConfig) -> dict:
     if patches is not None:
         print(f"verge paste on {cfg.verge_paste:.0%}, weed paste on {cfg.weed_paste:.0%} of samples, "
               f"{len(patches)} vegetation patches, {len(weeds)} weed patches", file=sys.stderr)  # fmt: skip
+    return images, labels, sample_w, patches, weeds, len(parts[0][0])
 
+
+def _start_from(model, cfg: TrainConfig) -> None:
+    """Fine-tune: the weights of a checkpoint of the same shape."""
+    import torch
+
+    try:
+        checkpoint = torch.load(cfg.init, map_location="cpu")
+    except Exception:  # torch raises many kinds for a file that is not a checkpoint
+        checkpoint = None
+    if not isinstance(checkpoint, dict) or not {"widths", "state_dict"} <= checkpoint.keys():
+        raise TrainInputError(f"{cfg.init}: not a rownet.pt checkpoint")
+    # checkpoints before 2026-12-14 (the shipped one) name only the widths
+    shape = (list(checkpoint["widths"]), checkpoint.get("full_res", cfg.full_res), checkpoint.get("input_size", cfg.input_size))
+    if shape != (list(cfg.widths), cfg.full_res, cfg.input_size):
+        raise TrainInputError(
+            f"{cfg.init}: a network of another shape (widths {shape[0]}, full-resolution head {shape[1]}, "
+            f"input {shape[2]} px); train it with the same --half-res-head and --input-size"
+        )
+    try:
+        model.load_state_dict(checkpoint["state_dict"])
+    except RuntimeError:
+        raise TrainInputError(f"{cfg.init}: its weights do not fit this network (another --half-res-head?)") from None
+    print(f"starting from {cfg.init}", file=sys.stderr)
+
+
+def _samples(images, labels, idx, patches, weeds, cfg: TrainConfig, rng: np.random.Generator):
+    """One batch's inputs and targets: verges and weeds pasted on some, then augmented."""
+    xs, ts = [], []
+    for i in idx:
+        img, lab = images[i], labels[i]
+        if patches is not None and rng.random() < cfg.verge_paste:
+            img, lab = paste_verge(img, lab, patches, rng)
+        if patches is not None and cfg.weed_paste > 0 and rng.random() < cfg.weed_paste:
+            img, lab = paste_weeds(img, lab, weeds, rng)
+        a, b = augment(img, lab, rng)
+        xs.append(a)
+        ts.append(label_to_target(b, cfg.full_res))
+    return xs, ts
+
+
+def _save(model, cfg: TrainConfig, images, history: list, t_start: float) -> dict:
+    """rownet.pt, rownet.onnx and training.json in the output folder."""
+    import torch
+
+    from navigator.perception.segment import export_onnx
+    from navigator.perception.unet import count_parameters
+
+    cfg.out.mkdir(parents=True, exist_ok=True)
+    model.eval()
+    checkpoint = {"widths": list(cfg.widths), "full_res": cfg.full_res, "input_size": cfg.input_size, "state_dict": model.state_dict()}
+    torch.save(checkpoint, cfg.out / "rownet.pt")
+    export_onnx(model, cfg.out / "rownet.onnx", cfg.input_size)
+    summary = {
+        "config": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items()},
+        "parameters": count_parameters(model),
+        "train_frames": int(len(images)),
+        "minutes": round((time.time() - t_start) / 60, 1),
+        "history": history,
+        "torch": torch.__version__,
+    }
+    summary["config"]["data"] = [str(d) for d in cfg.data]
+    (cfg.out / "training.json").write_text(json.dumps(summary, indent=1))
+    return summary
+
+
+def train(cfg: TrainConfig) -> dict:
+    import torch
+    from torch.nn import functional as F
+
+    from navigator.perception.segment import to_tensor
+    from navigator.perception.unet import RowUNet
+
+    torch.manual_seed(cfg.seed)
+    random.seed(cfg.seed)
+    rng = np.random.default_rng(cfg.seed)
+    torch.set_num_threads(cfg.threads)
+    torch.use_deterministic_algorithms(True, warn_only=True)
+
+    t_start = time.time()
+    images, labels, sample_w, patches, weeds, draws = _training_data(cfg)
+    val = load_split(cfg.val, cfg.limit, cfg.input_size) if cfg.val else None
     model = RowUNet(cfg.widths, full_res=cfg.full_res)
     if cfg.init is not None:
-        try:
-            checkpoint = torch.load(cfg.init, map_location="cpu")
-        except Exception:  # torch raises many kinds for a file that is not a checkpoint
-            checkpoint = None
-        if not isinstance(checkpoint, dict) or not {"widths", "state_dict"} <= checkpoint.keys():
-            raise TrainInputError(f"{cfg.init}: not a rownet.pt checkpoint")
-        # checkpoints before 2026-12-14 (the shipped one) name only the widths
-        shape = (list(checkpoint["widths"]), checkpoint.get("full_res", cfg.full_res), checkpoint.get("input_size", cfg.input_size))
-        if shape != (list(cfg.widths), cfg.full_res, cfg.input_size):
-            raise TrainInputError(
-                f"{cfg.init}: a network of another shape (widths {shape[0]}, full-resolution head {shape[1]}, "
-                f"input {shape[2]} px); train it with the same --half-res-head and --input-size"
-            )
-        try:
-            model.load_state_dict(checkpoint["state_dict"])
-        except RuntimeError:
-            raise TrainInputError(f"{cfg.init}: its weights do not fit this network (another --half-res-head?)") from None
-        print(f"starting from {cfg.init}", file=sys.stderr)
+        _start_from(model, cfg)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=1e-4)
-    draws = len(parts[0][0])  # an epoch is as many draws as the first folder has frames
     steps_per_epoch = draws // cfg.batch_size
     if steps_per_epoch == 0:
         raise TrainInputError(f"{draws} training frames are fewer than one batch of {cfg.batch_size}: lower --batch-size")
@@ -393,16 +445,7 @@ def train(cfg: TrainConfig) -> dict:
             leave=False,
         )
         for idx in bar:
-            xs, ts = [], []
-            for i in idx:
-                img, lab = images[i], labels[i]
-                if patches is not None and rng.random() < cfg.verge_paste:
-                    img, lab = paste_verge(img, lab, patches, rng)
-                if patches is not None and cfg.weed_paste > 0 and rng.random() < cfg.weed_paste:
-                    img, lab = paste_weeds(img, lab, weeds, rng)
-                a, b = augment(img, lab, rng)
-                xs.append(a)
-                ts.append(label_to_target(b, cfg.full_res))
+            xs, ts = _samples(images, labels, idx, patches, weeds, cfg, rng)
             x = to_tensor(np.stack(xs))
             t = torch.from_numpy(np.stack(ts))[:, None]
             loss = loss_fn(model(x), t)
@@ -418,22 +461,7 @@ def train(cfg: TrainConfig) -> dict:
         history.append(record)
         print(json.dumps(record), file=sys.stderr)
 
-    cfg.out.mkdir(parents=True, exist_ok=True)
-    model.eval()
-    checkpoint = {"widths": list(cfg.widths), "full_res": cfg.full_res, "input_size": cfg.input_size, "state_dict": model.state_dict()}
-    torch.save(checkpoint, cfg.out / "rownet.pt")
-    export_onnx(model, cfg.out / "rownet.onnx", cfg.input_size)
-    summary = {
-        "config": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items()},
-        "parameters": count_parameters(model),
-        "train_frames": int(len(images)),
-        "minutes": round((time.time() - t_start) / 60, 1),
-        "history": history,
-        "torch": torch.__version__,
-    }
-    summary["config"]["data"] = [str(d) for d in cfg.data]
-    (cfg.out / "training.json").write_text(json.dumps(summary, indent=1))
-    return summary
+    return _save(model, cfg, images, history, t_start)
 
 
 def evaluate_loss(model, val: tuple[np.ndarray, np.ndarray], loss_fn, full_res: bool = False) -> dict:

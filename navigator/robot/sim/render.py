@@ -100,6 +100,21 @@ def _remap_flat(src: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return out.reshape(rows * cols, -1)[:n]
 
 
+def sky_image(k: CameraIntrinsics) -> np.ndarray:
+    """The sky: a vertical gradient, blue at the top to haze at the horizon."""
+    v = np.arange(k.height, dtype=np.float32)[:, None, None]
+    top = np.array([0.45, 0.62, 0.86], np.float32)
+    horizon = np.array([0.85, 0.88, 0.90], np.float32)
+    w = np.clip(v / max(1.0, k.height * 0.25), 0, 1)
+    return (np.broadcast_to(top * (1 - w) + horizon * w, (k.height, k.width, 3)) * 255).astype(np.uint8)
+
+
+def robot_shadow_mask(gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
+    """The robot's soft shadow on the ground ahead, over the image (robot-frame ground points)."""
+    inside = (gx > 0.3) & (gx < 1.3 + 0.4 * np.abs(gy)) & (np.abs(gy) < 0.45)
+    return cv2.GaussianBlur(inside.astype(np.float32), (0, 0), 4.0)
+
+
 class FieldRenderer:
     """Renders frames of a field from robot poses; deterministic for (field seed, frame index)."""
 
@@ -152,23 +167,9 @@ class FieldRenderer:
         self._g_xy = tuple(a.ravel()[self._ground_px].astype(np.float32) for a in self._g_local)
         self._t0_g = t0.ravel()[self._ground_px].astype(np.float32)
         self._label_halfwidth = (3.0 * k.width / 512) * self._t0_g / k.fx  # 6 px at 512 px width, in metres
-        self._sky_rgb = self._sky_image()
+        self._sky_rgb = sky_image(k)
         self._depth_noise = [rng.standard_normal(self.ground_depth.shape).astype(np.float32) for _ in range(4)]
-        self._robot_shadow = self._robot_shadow_mask()
-
-    # -- static pieces -------------------------------------------------------------------
-    def _sky_image(self) -> np.ndarray:
-        k = self.k
-        v = np.arange(k.height, dtype=np.float32)[:, None, None]
-        top = np.array([0.45, 0.62, 0.86], np.float32)
-        horizon = np.array([0.85, 0.88, 0.90], np.float32)
-        w = np.clip(v / max(1.0, k.height * 0.25), 0, 1)
-        return (np.broadcast_to(top * (1 - w) + horizon * w, (k.height, k.width, 3)) * 255).astype(np.uint8)
-
-    def _robot_shadow_mask(self) -> np.ndarray:
-        gx, gy = self._g_local
-        inside = (gx > 0.3) & (gx < 1.3 + 0.4 * np.abs(gy)) & (np.abs(gy) < 0.45)
-        return cv2.GaussianBlur(inside.astype(np.float32), (0, 0), 4.0)
+        self._robot_shadow = robot_shadow_mask(*self._g_local)
 
     # -- per frame -----------------------------------------------------------------------
     @staticmethod
@@ -367,23 +368,28 @@ class FieldRenderer:
 
     def ground_truth(self, pose: Pose2D) -> tuple[float | None, float | None, float | None]:
         """(top_x, bottom_x, eor_y) of the central row in this camera's pixels (None = not visible)."""
-        f, k = self.field, self.k
-        i = int(f.nearest_row(pose.x, pose.y))
-        x0, x1 = f.row_extent(i)
-        forward = math.cos(pose.yaw) >= 0
-        xs = np.arange(x0, x1 + 1e-6, 0.02)
-        pts = np.stack([xs, f.row_y(i, xs), np.zeros_like(xs)], axis=1)
-        cam = self.to_camera(pose, pts)
-        uv = k.project(cam)
-        vis = (cam[:, 2] > 0.05) & (uv[:, 1] >= 0) & (uv[:, 1] <= k.height - 1)
-        if vis.sum() < 3 or np.ptp(uv[vis, 1]) < 0.1 * k.height:
-            return None, None, None
-        a, b = np.polyfit(uv[vis, 1], uv[vis, 0], 1)
-        end = np.array([[x1 if forward else x0, float(f.row_y(i, x1 if forward else x0)), 0.0]])
-        cam_end = self.to_camera(pose, end)
-        eor = None
-        if cam_end[0, 2] > 0.05:
-            ue, ve = k.project(cam_end)[0]
-            if 0 <= ve <= k.height - 1:
-                eor = float(ve)
-        return float(b), float(a * (k.height - 1) + b), eor
+        return central_row_truth(self, pose)
+
+
+def central_row_truth(renderer: FieldRenderer, pose: Pose2D) -> tuple[float | None, float | None, float | None]:
+    """(top_x, bottom_x, eor_y) of the central row in this camera's pixels (None = not visible)."""
+    f, k = renderer.field, renderer.k
+    i = int(f.nearest_row(pose.x, pose.y))
+    x0, x1 = f.row_extent(i)
+    forward = math.cos(pose.yaw) >= 0
+    xs = np.arange(x0, x1 + 1e-6, 0.02)
+    pts = np.stack([xs, f.row_y(i, xs), np.zeros_like(xs)], axis=1)
+    cam = renderer.to_camera(pose, pts)
+    uv = k.project(cam)
+    vis = (cam[:, 2] > 0.05) & (uv[:, 1] >= 0) & (uv[:, 1] <= k.height - 1)
+    if vis.sum() < 3 or np.ptp(uv[vis, 1]) < 0.1 * k.height:
+        return None, None, None
+    a, b = np.polyfit(uv[vis, 1], uv[vis, 0], 1)
+    end = np.array([[x1 if forward else x0, float(f.row_y(i, x1 if forward else x0)), 0.0]])
+    cam_end = renderer.to_camera(pose, end)
+    eor = None
+    if cam_end[0, 2] > 0.05:
+        ue, ve = k.project(cam_end)[0]
+        if 0 <= ve <= k.height - 1:
+            eor = float(ve)
+    return float(b), float(a * (k.height - 1) + b), eor

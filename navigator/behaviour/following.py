@@ -1,0 +1,187 @@
+"""Following one row: the row in each frame (TSM's, tracked, or searched on the row line), the
+row line's estimate, O_F's votes, the rows beside it, the end-of-row vote and the gaps. It
+reports a command, or that the row ends (a switch begins), or that the row is lost."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from navigator.behaviour.eor_vote import EorVote
+from navigator.behaviour.gaps import GapWatch
+from navigator.behaviour.row_line import RowLineEstimate, RowPrior, offset_from_line
+from navigator.behaviour.row_switching import hold_line_command
+from navigator.behaviour.views import GroundView, RowView, on_expected_line, tsm_or_tracked
+from navigator.behaviour.votes import RowsBeside, TurnVote
+from navigator.control.row_following import RowFollower
+from navigator.events import Event
+from navigator.geometry import Line2D
+from navigator.perception.pipeline import Detection
+from navigator.robot.protocols import CameraFrame, Pose2D, VelocityCommand
+
+
+@dataclass(frozen=True)
+class RowEnd:
+    """The row ends ``along`` metres from the row's start: a switch begins."""
+
+    along: float
+    heading: float  # the row's direction
+    line: Line2D | None  # the row line
+    view: RowView | None  # this frame's row (None: the end by odometry)
+
+
+@dataclass(frozen=True)
+class FollowStep:
+    cmd: VelocityCommand
+    events: list[Event] = field(default_factory=list)
+    end: RowEnd | None = None
+    failure: str | None = None
+
+
+class RowFollowing:
+    """The in-row phase of the field automation (its config is the ``FieldNavigationConfig``)."""
+
+    def __init__(self, config, ground: GroundView, follower: RowFollower, beside: RowsBeside, status) -> None:
+        c = self.config = config
+        self.ground, self.follower, self.beside, self.status = ground, follower, beside, status
+        self.row_line = RowLineEstimate(c.row_estimate_frames, c.row_prior_frames, c.row_gate, c.row_heading_gate_deg)
+        self.eor = EorVote(c.eor_window, c.eor_confirm, c.eor_tolerance, c.gap_margin, c.doubt_travel)
+        self.gap = GapWatch(c.gap_travel)
+        self.turn_vote = self._new_turn_vote()
+        self._gate_reported = False  # this row's "not taken" told once
+
+    def _new_turn_vote(self) -> TurnVote:
+        c = self.config
+        return TurnVote(c.vote_min_frames, c.first_vote_share, c.vote_share)
+
+    def start_row(self, prior: RowPrior | None) -> None:
+        self.row_line.restart(prior)
+        self.eor.reset()
+        self.turn_vote = self._new_turn_vote()
+        self.beside.new_row()
+        self.gap.reset()
+        self.gap.new_frame()
+        self._gate_reported = False
+
+    def on_resume(self, pose: Pose2D | None, in_row: bool) -> None:
+        """After a takeover: the row line is where the operator left the robot (in a row), and
+        the EOR vote and the gap start over."""
+        if pose is not None and in_row:
+            c = self.config
+            self.row_line.restart_at(RowPrior(pose.yaw, (pose.x, pose.y), c.start_gate, c.start_heading_gate_deg))
+        self.eor.reset()
+        self.gap.reset()
+
+    def _gate(self, pose: Pose2D, view: RowView | None, line: Line2D | None, events: list[Event]) -> RowView | None:
+        """The view if it lies on the row line being followed (across and in direction), else None."""
+        if view is None or line is None:
+            return view
+        off = offset_from_line(pose, line, self.ground.row_pose(view))
+        gate_m, gate_rad = self.row_line.gate()
+        if off.across is not None and (abs(off.across) > gate_m or abs(off.turned) > gate_rad):
+            lo, hi = self.config.neighbour_range
+            if abs(off.turned) <= gate_rad and lo <= abs(off.across) <= hi:
+                self.gap.saw_neighbour()
+            # entering a row or across a gap only the row on the line may be picked up, not a
+            # neighbour, nor a line slanted across the rows (TSM pivoting on a gap's edge)
+            if not self.gap.open and not self._gate_reported:
+                deg = math.degrees(off.turned)
+                events.append(Event(f"the row in view is {off.across:+.2f} m, {deg:+.0f} deg off the row line: not taken (a neighbour?)"))
+                self._gate_reported = True
+            return None
+        return view
+
+    def _observe(self, pose: Pose2D, frame: CameraFrame | None, det: Detection | None, view: RowView) -> None:
+        """A frame with the row: the row line's sample, the rows beside it, O_F's vote around it."""
+        st = self.status
+        seen = self.ground.row_pose(view)
+        if seen is not None:
+            st.lateral_m, st.heading_error_deg = seen.lateral_offset, math.degrees(seen.heading_error)
+            self.row_line.observe(pose, seen)
+        if det is None:
+            return
+        if det.mask is not None and view.mask_line is not None and view.source == "tsm":
+            hist = det.lateral_histogram(view.mask_line, self.ground.k, self.ground.mount)
+            if hist is not None:
+                self.beside.add(hist)
+        turn = None
+        if view.source == "tsm":
+            turn = det.turn.turn
+        elif det.mask is not None and view.mask_line is not None:  # O_F around a neighbour says nothing
+            turn = det.turn_around(view.mask_line, self.config.orientation, frame.rgb if frame is not None else None).turn
+        if turn is not None:
+            self.turn_vote.add(turn)
+
+    def _rows_resume(self, det: Detection | None, view: RowView) -> bool:
+        """Do rows go on beyond this frame's EOR line (a gap across several rows, not a headland)?"""
+        if det is None or det.mask is None or view.eor_y is None:
+            return False
+        above, below = det.rows_beyond(view.eor_y)
+        return above > self.config.beyond_min and above > self.config.beyond_ratio * below
+
+    def _view(self, pose: Pose2D, det: Detection | None, line: Line2D | None, events: list[Event]) -> RowView | None:
+        """This frame's row on the row line: TSM's (or tracked), else the one searched on the line."""
+        view = self._gate(pose, tsm_or_tracked(self.follower, det), line, events)
+        if view is None:
+            view = self._gate(pose, on_expected_line(self.follower, self.ground, pose, det, line), line, events)
+        return view
+
+    def step(self, dt: float, pose: Pose2D, frame, det, start: tuple[float, float], row_length: float | None) -> FollowStep:
+        c, st = self.config, self.status
+        events: list[Event] = []
+        prior_line = self.row_line.line()
+        self.gap.new_frame()
+        view = st.view = self._view(pose, det, prior_line, events)
+        st.lateral_m = st.heading_error_deg = None
+        if view is not None:
+            self._observe(pose, frame, det, view)
+        st.votes = dict(self.turn_vote.votes)
+        line = self.row_line.line()
+        heading = line.heading if line else pose.yaw
+        along = Line2D(heading, start).along(pose)
+        # end of row: a vote over recent frames of where on the ground the row ends
+        dist = self.ground.eor_distance(view) if view is not None else None
+        if dist is not None and row_length is None and self._rows_resume(det, view):
+            dist = None  # the first row's length is not known to doubt it: the rows beyond say it is a gap
+        if det is not None:
+            self.eor.add(None if dist is None else along + dist)
+        st.eor_distance = dist
+        verdict = self.eor.verdict(along, row_length)
+        events.extend(verdict.events)
+        st.eor_doubted = verdict.doubted
+        out = self.follower.update(view.line if view is not None else None, dt, c.doubt_speed if verdict.doubted else None)
+        st.follow_status = out.status
+        if verdict.end is not None and verdict.end - along <= c.eor_trigger:
+            return FollowStep(out.cmd, events, RowEnd(verdict.end, heading, line, view))
+        if out.status == "tracking":
+            gap = self.gap.close(along)
+            if gap is not None:
+                events.append(Event(f"row found again after {gap:.1f} m"))
+            return FollowStep(out.cmd, events)
+        if prior_line is not None and out.status == "holding":
+            # a frame or two without the row: steer along the row line, not on a stale command
+            return FollowStep(self._hold(pose, prior_line, out.cmd.linear), events)
+        if prior_line is not None and out.status in ("slowing", "lost"):
+            return self._through_gap(pose, along, prior_line, row_length, events)
+        if out.status == "lost":
+            return FollowStep(VelocityCommand.stop(), events, failure=f"row lost at {along:.1f} m into row {st.row_index + 1}")
+        return FollowStep(out.cmd, events)
+
+    def _through_gap(self, pose: Pose2D, along: float, line: Line2D, row_length: float | None, events: list[Event]) -> FollowStep:
+        """No row in view: a gap, as far as we know; drive on along the row line, slowly, looking."""
+        c, row = self.config, self.status.row_index + 1
+        gap = self.gap.update(along, row_length)
+        if gap.started:
+            events.append(Event(f"no row in view {along:.1f} m into row {row}: driving on along it (a gap?)"))
+        if row_length is not None and along >= row_length - 0.5 * c.eor_trigger:
+            # the row should end about here and no end is in view: the end of the row by odometry
+            events.append(Event(f"no row in view near the known row end ({row_length:.1f} m): end of row by odometry"))
+            return FollowStep(VelocityCommand.stop(), events, RowEnd(row_length, line.heading, line, None))
+        if gap.within_reach:
+            return FollowStep(self._hold(pose, line, c.doubt_speed), events)
+        failure = f"row lost: no row in view for {gap.driven:.1f} m, {along:.1f} m into row {row}"
+        return FollowStep(VelocityCommand.stop(), events, failure=failure)
+
+    def _hold(self, pose: Pose2D, line: Line2D, v: float) -> VelocityCommand:
+        sc = self.config.switch
+        return hold_line_command(pose, line.heading, line.lateral(pose), v, sc.heading_gain, sc.lateral_gain)
