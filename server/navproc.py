@@ -248,7 +248,11 @@ async def _serve(conn, cfg: NavProcConfig) -> None:
 
     session = sim_session(cfg.field, cfg.seed, cfg.corner, cfg.camera, cfg.fps, cfg.direction, cfg.rows, always_capture=True)
     nav = session.navigator
-    _ = nav.detector  # load the network before the first step, not inside it
+    # load the network and what a run needs (rerun, the scoring) before the first step, not
+    # inside a command: a start that imports them stalls the heartbeat for most of a second
+    _ = nav.detector
+    import navigator.evaluate.trial  # noqa: F401
+    import navigator.record  # noqa: F401
     live = _live_stream(cfg, nav) if cfg.rerun_grpc_port else None
     robot = nav.robot
     k = robot.camera.intrinsics
