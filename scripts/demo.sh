@@ -4,7 +4,7 @@
 # and compare with the ground truth.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/setup.sh
+bash scripts/setup.sh serve
 . .venv/bin/activate
 out=${1:-runs/demo}
 mkdir -p "$out"

@@ -2,7 +2,7 @@
 # Set up, lint, and run the whole test suite. pytest's "no tests collected" (exit 5) fails.
 set -uo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/setup.sh || exit 1
+bash scripts/setup.sh dev || exit 1
 . .venv/bin/activate
 ruff check navigator server tests scripts || exit 1
 python -m pytest -q "$@"

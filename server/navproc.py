@@ -143,7 +143,9 @@ class RunRecorder:
 
     def figures(self, state) -> dict:
         from navigator.evaluate.trial import evaluate_track
+        from navigator.messages import Behaviour
 
+        switching = Behaviour.ROW_SWITCHING.value
         ev = evaluate_track(self.log, [], self.field, self.robot_length, self.c_distance)
         cov, xte = ev.coverage, ev.xte
         return {
@@ -153,7 +155,7 @@ class RunRecorder:
             "xte_median_cm": round(100 * float(np.median(xte)), 2) if xte.size else None,
             "heading_median_deg": round(math.degrees(float(np.median(ev.heading))), 2) if xte.size else None,
             "switches": sum(
-                1 for b0, b1 in zip(self.log["behaviour"], self.log["behaviour"][1:]) if b0 != "row_switching" and b1 == "row_switching"
+                1 for b0, b1 in zip(self.log["behaviour"], self.log["behaviour"][1:]) if b0 != switching and b1 == switching
             ),
         }
 

@@ -196,7 +196,6 @@ def test_the_supervisor_learns_the_crossing_scale_from_where_g_saw_the_next_row(
     sw = sup.begin(SwitchPlan("left", 0.0, (0.0, 0.0), 6.0, 1.2, spacing=0.6))
     sw.d_r = 0.6
     sw.enter(RowSwitchState.G_REENTER, Pose2D(6.5, 0.6, math.pi))
-    sw._g_start_along = 6.5  # noqa: SLF001 - G's start, as F leaves it
     assert sup.wants_shortfall()
     for _ in range(5):
         sup.look_at_next_row(RowPose(0.0, 0.06))  # the row 6 cm further across: E came 6 cm short

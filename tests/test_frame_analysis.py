@@ -22,8 +22,8 @@ def test_the_mask_is_prepared_once_per_frame_in_a_closed_loop(monkeypatch):
     nav = session.navigator
     _ = nav.detector
     prepared = []
-    real = linescan._prepare
-    monkeypatch.setattr(linescan, "_prepare", lambda mask: prepared.append(mask.shape) or real(mask))
+    real = linescan.prepare_array
+    monkeypatch.setattr(linescan, "prepare_array", lambda mask: prepared.append(mask.shape) or real(mask))
     nav.submit(Start())
     frames, fsm = 0, set()
     for _ in range(80):

@@ -47,3 +47,19 @@ def version() -> str:
         return "0.1.0"
 
 
+
+
+def add_field_options(p: argparse.ArgumentParser, seed_help: str) -> None:
+    """The simulated field a command runs on, and what O_F would otherwise decide."""
+    p.add_argument("--field", default="paper-sugar-beet", help="preset name or FieldConfig TOML (default: paper-sugar-beet)")
+    p.add_argument("--seed", type=int, default=0, help=f"{seed_help} (default 0)")
+
+
+def add_coverage_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--direction", choices=["left", "right"], default=None, help="initial turn (default: from O_F)")
+    p.add_argument("--rows", type=int, default=None, help="rows to cover (default: the last row is found by O_F)")
+
+
+def check_rows(rows: int | None) -> None:
+    if rows is not None and rows < 1:
+        raise UsageError("--rows must be at least 1")

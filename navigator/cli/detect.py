@@ -137,6 +137,15 @@ def cmd_tsm(args: argparse.Namespace) -> int:
     return run_batch([Path(p) for p in args.paths], Path(args.out), grey=True, process=process, overlays=overlays)
 
 
+def _add_tsm_profile(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--tsm-profile",
+        choices=["rownav", "paper"],
+        default="rownav",
+        help="TSM variant: rownav (this project's, the default: better on CRDLD) or paper (the published script's parameters)",
+    )
+
+
 def add_parser(sub) -> None:
     d = sub.add_parser(formatter_class=Help, name="detect", help="central crop row, EOR and turning direction of RGB images -> CSV")
     d.add_argument("paths", nargs="+", metavar="PATH", help="image files or folders of images")
@@ -144,23 +153,13 @@ def add_parser(sub) -> None:
     d.add_argument("--weights", default=None, help="ONNX weights (default: the committed model, or $ROWNAV_WEIGHTS)")
     d.add_argument("--threads", type=int, default=None, help="CPU threads for the network (default: up to 2)")
     d.add_argument("--overlays", metavar="DIR", help="also write a picture of each result (mask, row line, EOR) there")
-    d.add_argument(
-        "--tsm-profile",
-        choices=["rownav", "paper"],
-        default="rownav",
-        help="TSM variant: rownav (this project's, the default: better on CRDLD) or paper (the published script's parameters)",
-    )
+    _add_tsm_profile(d)
     d.set_defaults(func=cmd_detect)
 
     m = sub.add_parser(formatter_class=Help, name="tsm", help="the same CSV from given skeleton masks (white rows on black), no network")
     m.add_argument("paths", nargs="+", metavar="PATH", help="mask files or folders of masks")
     m.add_argument("--out", required=True, metavar="FILE.csv", help="the CSV to write (one row per mask)")
     m.add_argument("--overlays", metavar="DIR", help="also write a picture of each result there")
-    m.add_argument(
-        "--tsm-profile",
-        choices=["rownav", "paper"],
-        default="rownav",
-        help="TSM variant: rownav (this project's, the default: better on CRDLD) or paper (the published script's parameters)",
-    )
+    _add_tsm_profile(m)
     m.set_defaults(func=cmd_tsm)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 
-from navigator.cli.common import Help, UsageError, output_folder
+from navigator.cli.common import Help, UsageError, add_coverage_options, add_field_options, check_rows, output_folder
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
@@ -24,8 +24,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
         v = getattr(args, name)
         if v is not None and not (1 <= v <= 65535):
             raise UsageError(f"--{name.replace('_', '-')} must be a port number (1-65535)")
-    if args.rows is not None and args.rows < 1:
-        raise UsageError("--rows must be at least 1")
+    check_rows(args.rows)
     data = output_folder(args.data, "--data")
     token = args.token or os.environ.get("ROWNAV_TOKEN")
     generated = token is None
@@ -47,10 +46,8 @@ def add_parser(sub) -> None:
         "and the viser and rerun views.",
     )
     sv.add_argument("--robot", default="sim", choices=["sim"], help="robot to drive (default: sim)")
-    sv.add_argument("--field", default="paper-sugar-beet", help="preset name or FieldConfig TOML (default: paper-sugar-beet)")
-    sv.add_argument("--seed", type=int, default=0, help="field seed (default 0)")
-    sv.add_argument("--direction", choices=["left", "right"], default=None, help="initial turn (default: from O_F)")
-    sv.add_argument("--rows", type=int, default=None, help="rows to cover (default: the last row is found by O_F)")
+    add_field_options(sv, "field seed")
+    add_coverage_options(sv)
     sv.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)")
     sv.add_argument("--port", type=int, default=8000, help="dashboard and API port (default 8000)")
     sv.add_argument("--token", default=None, help="control token (default: $ROWNAV_TOKEN, else a random one, printed once)")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from navigator.cli.common import Help, UsageError, output_folder
+from navigator.cli.common import Help, UsageError, add_coverage_options, add_field_options, check_rows, output_folder
 from navigator.evaluate.metrics import TRANSITIONS
 from navigator.evaluate.trial import PAPER
 
@@ -24,8 +24,7 @@ def cmd_trial(args: argparse.Namespace) -> int:
         raise UsageError("--camera must be between 64x48 and 1920x1440")
     if args.fps <= 0 or args.fps > 60:
         raise UsageError("--fps must be in (0, 60]")
-    if args.rows is not None and args.rows < 1:
-        raise UsageError("--rows must be at least 1")
+    check_rows(args.rows)
     if args.jobs is not None and args.jobs < 1:
         raise UsageError("--jobs must be at least 1")
     out = output_folder(args.out, "--out")
@@ -65,13 +64,11 @@ def add_parser(sub) -> None:
         description="Run the field-scale navigation from corners S1-S4 of a simulated field and report coverage, "
         "overlap, switching success and in-row accuracy beside the paper's figures.",
     )
-    tr.add_argument("--field", default="paper-sugar-beet", help="preset name or FieldConfig TOML (default: paper-sugar-beet)")
-    tr.add_argument("--seed", type=int, default=0, help="field and robot noise seed (default 0)")
+    add_field_options(tr, "field and robot noise seed")
     tr.add_argument("--corner", default="all", choices=["S1", "S2", "S3", "S4", "all"], help="start corner (default: all)")
     tr.add_argument("--out", required=True, metavar="DIR", help="folder for trial.json, trajectories.png and the .rrd recordings")
     tr.add_argument("--json", action="store_true", help="print one JSON object on stdout instead of the table")
-    tr.add_argument("--direction", choices=["left", "right"], default=None, help="initial turn (default: from O_F)")
-    tr.add_argument("--rows", type=int, default=None, help="rows to cover (default: the last row is found by O_F)")
+    add_coverage_options(tr)
     tr.add_argument("--camera", default="320x240", help="camera resolution WxH (default 320x240)")
     tr.add_argument("--fps", type=float, default=10.0, help="camera frames (navigator steps) per second (default 10)")
     tr.add_argument("--jobs", type=int, default=None, help="parallel processes (default: one per core)")

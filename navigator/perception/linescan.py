@@ -49,7 +49,7 @@ class PreparedMask:
     def of(cls, mask: np.ndarray | PreparedMask) -> PreparedMask:
         if isinstance(mask, PreparedMask):
             return mask
-        return cls(*_prepare(mask))
+        return cls(*prepare_array(mask))
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -60,10 +60,10 @@ def prepare_mask(mask: np.ndarray | PreparedMask) -> tuple[np.ndarray, float]:
     """A mask as (array, scale) with array*scale in [0,1]; a ``PreparedMask`` as it is."""
     if isinstance(mask, PreparedMask):
         return mask.array, mask.scale
-    return _prepare(mask)
+    return prepare_array(mask)
 
 
-def _prepare(mask: np.ndarray) -> tuple[np.ndarray, float]:
+def prepare_array(mask: np.ndarray) -> tuple[np.ndarray, float]:
     """uint8 0..255 masks stay uint8 (no conversion pass: bilinear sampling works on them
     directly); anything else becomes float32 in [0, 1]."""
     m = np.asarray(mask)
