@@ -6,7 +6,8 @@ be replaced (a ROS bridge, a remote robot) without pickled Python objects crossi
 
     supervisor -> navigator   {"kind": "command", "id": n, "command": <Command JSON>}
                               {"kind": "shutdown"}
-    navigator -> supervisor   {"kind": "hello", "pid": ..., "config": {...}}
+    navigator -> supervisor   {"kind": "hello", "pid": ..., "field": {...}, "seed": ..., "camera": [w, h],
+                               "robot": {length, width, limits, camera mount}, "teleop_timeout_s": ...}
                               {"kind": "state", "state": <NavigatorState JSON>, "sent": wall time, "fps": ...,
                                "recording": path or None, "jpeg": annotated camera frame or None}
                               {"kind": "result", "id": n, "result": <CommandResult JSON>}

@@ -92,7 +92,9 @@ def test_takeover_teleop_deadman_and_one_operator(srv):
 
 
 def test_estop_latches_until_reset(srv):
-    assert srv.post("/api/estop").status_code == 200
+    # whatever else is in the request: a query parameter does not reach the command's type
+    r = srv.post("/api/estop?_cls=Start")
+    assert r.status_code == 200 and r.json()["mode"] == "estop"
     wait_for(lambda: mode(srv) == "estop" and srv.state()["cmd"]["v"] == 0)
     r = srv.post("/api/start")
     assert r.status_code == 409 and "e-stop" in r.json()["message"]
