@@ -9,6 +9,7 @@ from fastapi import APIRouter, HTTPException, Request
 from navigator.evaluate.metrics import ROW_DONE
 from navigator.presentation import palette
 from navigator.robot.robot import HEXMAN
+from navigator.runtime import NavigatorConfig
 from server import deps
 
 router = APIRouter()
@@ -36,7 +37,7 @@ async def get_config(
         "max_angular": settings.max_angular,
         "viser_url": f"http://{host}:{views.scene.port}" if views.scene is not None else None,
         "rerun_url": rerun_url,
-        "teleop_timeout_s": hello.get("teleop_timeout_s"),
+        "teleop_timeout_s": hello.get("teleop_timeout_s", NavigatorConfig().teleop_timeout),
         "robot": {"length": robot["length"], "width": robot["width"]},
         "colours": palette(),
         "row_done": {"full_share": ROW_DONE.full_share, "corridor_share": 1 / ROW_DONE.corridor_divisor, "bin_m": ROW_DONE.bin_m},
