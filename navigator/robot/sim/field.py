@@ -160,6 +160,21 @@ class Field:
         return x < 0.0 or x > self.config.row_length
 
 
+def _label_coverage(coverage: np.ndarray, plant_x: np.ndarray, present: np.ndarray, seed_spacing: float) -> None:
+    """The skeleton label covers the planted extent (in 1 cm cells), bridging short misses like a
+    human labeller would, but not gaps longer than two seed spacings."""
+    for i in range(coverage.shape[0]):
+        xs = np.sort(plant_x[i][present[i]])
+        coverage[i] = False
+        if xs.size == 0:
+            continue
+        breaks = np.flatnonzero(np.diff(xs) > 2.5 * seed_spacing)
+        starts = np.concatenate([[xs[0]], xs[breaks + 1]])
+        ends = np.concatenate([xs[breaks], [xs[-1]]])
+        for a, b in zip(starts, ends):
+            coverage[i, int(a / 0.01) : int(math.ceil(b / 0.01)) + 1] = True
+
+
 def generate_field(config: FieldConfig, seed: int) -> Field:
     rng = np.random.default_rng(seed)
     c = config
@@ -189,18 +204,7 @@ def generate_field(config: FieldConfig, seed: int) -> Field:
                 x0 = rng.uniform(0.5, max(0.6, c.row_length - 0.5 - length))
                 gone = (plant_x[i] >= x0) & (plant_x[i] <= x0 + length)
                 present[i, gone] = False
-    # the skeleton label covers the planted extent, bridging short misses like a human labeller
-    # would, but not gaps longer than two seed spacings
-    for i in range(c.rows):
-        xs = np.sort(plant_x[i][present[i]])
-        coverage[i] = False
-        if xs.size == 0:
-            continue
-        breaks = np.flatnonzero(np.diff(xs) > 2.5 * c.seed_spacing)
-        starts = np.concatenate([[xs[0]], xs[breaks + 1]])
-        ends = np.concatenate([xs[breaks], [xs[-1]]])
-        for a, b in zip(starts, ends):
-            coverage[i, int(a / 0.01) : int(math.ceil(b / 0.01)) + 1] = True
+    _label_coverage(coverage, plant_x, present, c.seed_spacing)
     curve_amp = 0.0
     wavelength, phase = 20.0, 0.0
     if c.curvature.enabled:
