@@ -275,7 +275,7 @@ function drawMap() {
 }
 
 function rowsDone(f) {
-  // the navigator's rule (/api/config row_done): one pass within a share of the row spacing over a share of the row's length
+  // the navigator's row-done parameters (/api/config row_done), applied to the whole driven track (the trial scores each pass)
   const rule = state.config && state.config.row_done;
   if (!rule) return f.rows.map(() => false);
   return f.rows.map((r) => {

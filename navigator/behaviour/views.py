@@ -32,7 +32,8 @@ class RowView:
 
     @classmethod
     def of(cls, found: RowCandidate, source: str, det: Detection) -> RowView:
-        return cls(found.line, found.mask_line, found.eor_y, source, det.width, det.height)
+        """A row found near a line, once it passed as plausible: its own EOR looked for then."""
+        return cls(found.line, found.mask_line, det.eor_of(found.mask_line), source, det.width, det.height)
 
 
 class GroundView:

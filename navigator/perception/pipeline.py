@@ -31,11 +31,10 @@ class PerceptionConfig:
 
 @dataclass(frozen=True)
 class RowCandidate:
-    """A row line found in a frame: in the image's pixels, in the mask's, and its EOR line."""
+    """A row line found in a frame, in the image's pixels and in the mask's."""
 
     line: RowLine
     mask_line: RowLine
-    eor_y: float | None  # image pixels
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,19 +94,24 @@ class Detection:
 
     # -- questions ------------------------------------------------------------------------------
     def row_near(self, mask_top_x: float, mask_bottom_x: float) -> RowCandidate | None:
-        """The strongest row near a line given in the mask's pixels, with its own EOR."""
+        """The strongest row near a line given in the mask's pixels."""
         if self.mask is None:
             return None
 
         def scan() -> RowCandidate | None:
             ml = scan_near(self.prepared, mask_top_x, mask_bottom_x)
-            if not ml.found:
-                return None
-            eor = end_of_row(self.prepared, ml)
-            mh = self.mask_size[1]
-            return RowCandidate(self.to_image(ml), ml, eor.scaled(self.height / mh).y if eor.found else None)
+            return RowCandidate(self.to_image(ml), ml) if ml.found else None
 
         return self._answer(("near", mask_top_x, mask_bottom_x), scan)
+
+    def eor_of(self, mask_line: RowLine) -> float | None:
+        """The EOR line (image pixels) of a row other than TSM's, given in the mask's pixels."""
+
+        def find() -> float | None:
+            eor = end_of_row(self.prepared, mask_line)
+            return eor.scaled(self.height / self.mask_size[1]).y if eor.found else None
+
+        return self._answer(("eor", mask_line), find)
 
     def rows_beyond(self, eor_y: float) -> tuple[float, float]:
         """Row-pixel density beyond an EOR line (image pixels) and just below it."""
