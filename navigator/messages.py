@@ -153,6 +153,16 @@ class TimingsMsg(_State):
     behaviour_ms: float = 0.0
 
 
+class SensorMsg(_State):
+    """One input of a robot on the wire: how often it arrives and how old its latest sample is."""
+
+    name: str  # color, depth, camera_info, odom, imu, ...
+    topic: str
+    rate_hz: float
+    age_s: float | None  # None: nothing received yet
+    ok: bool  # within its timeout (or not needed)
+
+
 class NavigatorState(_State):
     """One step of the navigator, everything an operator's screen shows."""
 
@@ -176,3 +186,6 @@ class NavigatorState(_State):
     cause: str | None = None  # why the run ended (fault, stop, e-stop, done)
     manual_by: str | None = None  # who holds manual control
     planned_path: list[tuple[float, float]] | None = None  # the row switch still ahead, in the frame of pose_true (else pose)
+    robot: str = "sim"  # the robot's kind: sim, ros2, replay
+    sensors: list[SensorMsg] | None = None  # a robot on the wire: each topic's rate and age
+    latency_ms: float | None = None  # camera stamp to published command, this step (a robot on the wire)

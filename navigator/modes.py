@@ -55,6 +55,13 @@ class ModeMachine:
     def _end(self, mode: Mode, cause: str) -> None:
         self.mode, self.cause, self.manual_by = mode, cause, None
 
+    def fault(self, cause: str) -> Transition:
+        """The robot cannot be driven (a sensor went silent): end whatever runs, with the cause."""
+        if self.mode in (Mode.IDLE, Mode.DONE, Mode.FAULT, Mode.ESTOP):
+            return Transition(False, cause)
+        self._end(Mode.FAULT, cause)
+        return Transition(True, f"fault: {cause}", end=True)
+
     def _estop(self, cmd: EStop) -> Transition:
         if self.mode is Mode.ESTOP:
             return Transition(True, "e-stop already latched")

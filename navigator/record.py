@@ -200,3 +200,29 @@ class RerunRecorder:
         self._flush_track()
         self.rec.flush()
         self.rec.disconnect()
+
+
+def camera_overlay(state, det):
+    """What the camera stream shows: the mask and the row, EOR and R the navigator trusts."""
+    from navigator.perception.overlay import Overlay
+
+    p = state.perception
+    row = p.row_found and p.top_x is not None and p.P_r is not None
+    return Overlay(
+        mask=det.mask if det is not None else None,
+        row=(p.top_x, p.P_r[0]) if row else None,
+        anchor=tuple(p.A) if row and p.A is not None else None,
+        eor_y=p.eor_y,
+        reentry=tuple(p.reentry) if p.reentry is not None and state.fsm_state in ("A", "B") else None,
+        caption=f"{state.mode.value}  {state.fsm_state or state.behaviour.value}  row {state.row_index + 1}",
+        centre_mark=True,
+    )
+
+
+def encode_frame(rgb: np.ndarray, det, state, quality: int) -> bytes | None:
+    """The annotated camera frame as JPEG: encoded once per step, for every viewer and recording."""
+    from navigator.perception.overlay import draw_overlay
+
+    pic = cv2.cvtColor(draw_overlay(rgb, camera_overlay(state, det)), cv2.COLOR_RGB2BGR)
+    ok, buf = cv2.imencode(".jpg", pic, [cv2.IMWRITE_JPEG_QUALITY, quality])
+    return buf.tobytes() if ok else None

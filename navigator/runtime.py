@@ -31,6 +31,7 @@ from navigator.messages import (
     CommandResult,
     Mode,
     NavigatorState,
+    SensorMsg,
     TimingsMsg,
 )
 from navigator.modes import ModeMachine
@@ -147,6 +148,14 @@ class Navigator:
         now = r.clock.now()
         dt = cfg.period if self._last_step_t is None else max(1e-6, now - self._last_step_t)
         self._last_step_t = now
+        if r.health is not None and self.mode in (Mode.AUTO, Mode.PAUSED, Mode.MANUAL):
+            cause = r.health()
+            if cause is not None:
+                t = self.modes.fault(cause)
+                if t.end:
+                    self.automation = None
+                    r.drive.stop()
+                    self.note(t.message)
         reading = r.odometry.read()
         pose = self.estimator.update(reading)
         auto = self.mode is Mode.AUTO and self.automation is not None
@@ -190,6 +199,8 @@ class Navigator:
                 cmd = VelocityCommand.stop()
         elif self.mode is Mode.MANUAL:
             cmd = self.modes.teleop_command(now, cfg.teleop_timeout)
+        if r.engage is not None:
+            r.engage(self.mode in (Mode.AUTO, Mode.PAUSED, Mode.MANUAL))
         r.drive.send(cmd)
         self.last_frame, self.last_detection = frame, det
         state = self._state(now, frame, det, pose, reading.pose, cmd, TimingsMsg(capture_ms=t_cap, perception_ms=t_det, behaviour_ms=t_beh))
@@ -212,7 +223,10 @@ class Navigator:
             behaviour = Behaviour.DONE
         else:
             behaviour = Behaviour.IDLE
-        gt = self.robot.ground_truth() if self.robot.ground_truth else None
+        r = self.robot
+        gt = r.ground_truth() if r.ground_truth else None
+        sensors = [SensorMsg(**s) for s in r.sensors()] if r.sensors is not None else None
+        latency = r.latency() if r.latency is not None else None
         plan = a.planned_path(pose) if a is not None and self.mode in (Mode.AUTO, Mode.PAUSED) else []
         return NavigatorState(
             t=now,
@@ -235,6 +249,9 @@ class Navigator:
             cause=self.cause,
             manual_by=self.manual_by,
             planned_path=in_frame_of(plan, pose, gt) if plan else None,
+            robot=r.name,
+            sensors=sensors,
+            latency_ms=latency,
         )
 
     # -- loops ---------------------------------------------------------------------------------
@@ -275,7 +292,9 @@ class Navigator:
             n += 1
             if self.robot.advance is not None:
                 self.robot.advance(period)
-            if realtime:
+            if realtime and self.robot.wait_frame is not None:
+                await asyncio.to_thread(self.robot.wait_frame, 1.5 * period)  # a robot on the wire: step on each new frame
+            elif realtime:
                 next_t += period
                 await asyncio.sleep(max(0.0, next_t - time.monotonic()))
                 if time.monotonic() - next_t > 5 * period:

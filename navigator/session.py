@@ -63,3 +63,48 @@ def sim_session(
     )
     rec = recorder(world.field) if recorder is not None else None
     return SimSession(world, Navigator(sim_robot(world), config, recorder=rec), config)
+
+
+@dataclass
+class Ros2Session:
+    """A navigator driving a ROS 2 robot over DDS. ``field`` is the simulated field behind a
+    ``sim-ros2`` robot (its map and figures), None for a real one."""
+
+    navigator: Navigator
+    config: NavigatorConfig
+    link: object  # navigator.robot.ros2.bridge.Ros2Link
+    field: object | None = None
+
+    def close(self) -> None:
+        self.navigator.robot.drive.close()
+
+
+def ros2_session(
+    profile,
+    domain_id: int = 0,
+    interface: str | None = None,
+    fps: float = 10.0,
+    direction: str | None = None,
+    rows: int | None = None,
+    field: str | None = None,
+    seed: int = 0,
+    always_capture: bool = False,
+    recorder: Callable | None = None,
+) -> Ros2Session:
+    """A navigator on the ROS 2 robot of ``profile`` (a ``RobotProfile``). ``field`` names the
+    simulated field behind a simulated robot, for its map and figures; a real field has none."""
+    from navigator.robot.ros2.bridge import ros2_robot
+
+    robot, link = ros2_robot(profile, domain_id, interface)
+    f = None
+    if field is not None:
+        from navigator.robot.sim.field import generate_field, load_field_config
+
+        f = generate_field(load_field_config(field), seed)
+    config = NavigatorConfig(
+        period=1.0 / fps,
+        always_capture=always_capture,
+        navigation=FieldNavigationConfig(initial_turn=direction or "auto", rows=rows),
+    )
+    rec = recorder(f) if recorder is not None else None
+    return Ros2Session(Navigator(robot, config, recorder=rec), config, link, f)

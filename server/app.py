@@ -41,8 +41,26 @@ def _supervisor(settings: ServeSettings, store: RunStore) -> Supervisor:
         fps=settings.fps,
         record=settings.record,
         rerun_grpc_port=settings.rerun_grpc_port,
+        robot=settings.robot,
+        robot_config=settings.robot_config,
+        domain_id=settings.domain_id,
+        dds_interface=settings.dds_interface,
+        map_field=settings.robot == "sim" or _has_ground_truth(settings),
     )
-    return Supervisor(config, heartbeat_timeout=settings.heartbeat_timeout)
+    safety = None
+    if settings.robot == "ros2":
+        from navigator.robot.ros2.profile import load_profile
+        from server.safety import ZeroVelocity
+
+        safety = ZeroVelocity(load_profile(settings.robot_config or "sim-ros2"), settings.domain_id, settings.dds_interface)
+    return Supervisor(config, heartbeat_timeout=settings.heartbeat_timeout, safety=safety)
+
+
+def _has_ground_truth(settings: ServeSettings) -> bool:
+    """A ROS 2 robot with a true pose is the simulator: its field is the map (a real one has none)."""
+    from navigator.robot.ros2.profile import load_profile
+
+    return load_profile(settings.robot_config or "sim-ros2").topics.ground_truth is not None
 
 
 async def _start_scene(sup: Supervisor, settings: ServeSettings, views: Views, scene_factory) -> None:
@@ -57,6 +75,9 @@ async def _start_scene(sup: Supervisor, settings: ServeSettings, views: Views, s
         from server.viewer3d import FieldScene
 
         hello = sup.snap.hello
+        if hello.get("field") is None:
+            views.scene_error = "no field map: the robot is in a real field"
+            return
         f = generate_field(FieldConfig(**hello["field"]), hello["seed"])
         scene = (scene_factory or FieldScene)(f, host=settings.host, port=settings.viser_port, robot=hello.get("robot"))
         views.scene = scene

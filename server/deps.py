@@ -33,6 +33,10 @@ class ServeSettings:
     max_angular: float = 1.5
     heartbeat_timeout: float = 1.0
     record: bool = True
+    robot: str = "sim"  # sim, or ros2 (over DDS, with robot_config)
+    robot_config: str | None = None  # profile name or TOML path
+    domain_id: int = 0
+    dds_interface: str | None = None
 
 
 @dataclass

@@ -1,7 +1,8 @@
-"""The navigator process: the simulated robot and its ``Navigator`` in real time, talking to
-the supervisor over the channel. Started by the supervisor (multiprocessing, spawn); if it
-dies or hangs the supervisor notices within a second and kills it; the robot stops with it
-(the simulated one lives in here; a real base has its own command timeout).
+"""The navigator process: the robot (simulated here, or a ROS 2 robot over DDS) and its
+``Navigator`` in real time, talking to the supervisor over the channel. Started by the
+supervisor (multiprocessing, spawn); if it dies or hangs the supervisor notices within a
+second and kills it; the robot stops with it (the simulated one lives in here; for a ROS 2
+robot the supervisor publishes zero velocity itself, and the base has its own watchdog).
 
 Each ``start`` begins a run: a rerun recording and ``run.json`` in the data folder, finished
 with the run's outcome and figures (coverage and cross-track from the simulator's truth).
@@ -21,6 +22,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from navigator.record import encode_frame
 from server.channel import read_command, result_msg, run_msg, state_msg
 
 
@@ -38,32 +40,11 @@ class NavProcConfig:
     record: bool = True
     rerun_grpc_port: int | None = None  # live rerun stream (None: off)
     rerun_host: str = "127.0.0.1"
-
-
-def camera_overlay(state, det):
-    """What the camera stream shows: the mask and the row, EOR and R the navigator trusts."""
-    from navigator.perception.overlay import Overlay
-
-    p = state.perception
-    row = p.row_found and p.top_x is not None and p.P_r is not None
-    return Overlay(
-        mask=det.mask if det is not None else None,
-        row=(p.top_x, p.P_r[0]) if row else None,
-        anchor=tuple(p.A) if row and p.A is not None else None,
-        eor_y=p.eor_y,
-        reentry=tuple(p.reentry) if p.reentry is not None and state.fsm_state in ("A", "B") else None,
-        caption=f"{state.mode.value}  {state.fsm_state or state.behaviour.value}  row {state.row_index + 1}",
-        centre_mark=True,
-    )
-
-
-def encode_frame(rgb: np.ndarray, det, state, quality: int) -> bytes | None:
-    """The annotated camera frame as JPEG: encoded once per step, for every viewer and recording."""
-    from navigator.perception.overlay import draw_overlay
-
-    pic = cv2.cvtColor(draw_overlay(rgb, camera_overlay(state, det)), cv2.COLOR_RGB2BGR)
-    ok, buf = cv2.imencode(".jpg", pic, [cv2.IMWRITE_JPEG_QUALITY, quality])
-    return buf.tobytes() if ok else None
+    robot: str = "sim"  # sim (in this process) or ros2 (over DDS)
+    robot_config: str | None = None  # the ROS 2 robot's profile (name or TOML path)
+    domain_id: int = 0
+    dds_interface: str | None = None
+    map_field: bool = True  # a ROS 2 robot: the field behind it is `field` (a simulated robot), else none
 
 
 META_EVERY_S = 5.0  # how often a run under way rewrites its run.json (duration, rows done)
@@ -98,7 +79,8 @@ class RunRecorder:
         return {
             "id": self.id,
             "start": time.strftime("%Y-%m-%dT%H:%M:%S", time.localtime(self.started)),
-            "field": self.cfg.field,
+            "field": self.cfg.field if self.field is not None else None,
+            "robot": self.cfg.robot,
             "seed": self.cfg.seed,
             "duration_s": round(time.time() - self.started, 1),
             "rrd": str(self.path) if self.cfg.record else None,
@@ -125,7 +107,7 @@ class RunRecorder:
             self.rec.close()
         figures = {}
         try:
-            figures = self.figures(state)
+            figures = self.figures(state) if self.field is not None else {}
         except Exception as exc:  # the figures are a report, never a reason to lose the run
             figures = {"figures_error": str(exc)}
         # a run that ends idle was stopped by someone (the cause says who); one still under way
@@ -244,11 +226,26 @@ def _live_stream(cfg: NavProcConfig, nav):
         return None
 
 
-async def _serve(conn, cfg: NavProcConfig) -> None:
+def make_session(cfg: NavProcConfig):
+    """The robot this process drives, with its navigator: the simulator, or a ROS 2 robot."""
+    if cfg.robot == "ros2":
+        from navigator.robot.ros2.profile import load_profile
+        from navigator.session import ros2_session
+
+        profile = load_profile(cfg.robot_config or "sim-ros2")
+        field = cfg.field if cfg.map_field else None
+        return ros2_session(
+            profile, cfg.domain_id, cfg.dds_interface, cfg.fps, cfg.direction, cfg.rows, field, cfg.seed, always_capture=True
+        )
     from navigator.session import sim_session
+
+    return sim_session(cfg.field, cfg.seed, cfg.corner, cfg.camera, cfg.fps, cfg.direction, cfg.rows, always_capture=True)
+
+
+async def _serve(conn, cfg: NavProcConfig) -> None:
     from server.runs import RunStore
 
-    session = sim_session(cfg.field, cfg.seed, cfg.corner, cfg.camera, cfg.fps, cfg.direction, cfg.rows, always_capture=True)
+    session = make_session(cfg)
     nav = session.navigator
     # load the network and what a run needs (rerun, the scoring) before the first step, not
     # inside a command: a start that imports them stalls the heartbeat for most of a second
@@ -262,9 +259,10 @@ async def _serve(conn, cfg: NavProcConfig) -> None:
         {
             "kind": "hello",
             "pid": os.getpid(),
-            "field": session.field.config.model_dump(),
+            "field": session.field.config.model_dump() if session.field is not None else None,
             "seed": cfg.seed,
-            "camera": list(cfg.camera),
+            "camera": [k.width, k.height],
+            "robot_kind": robot.name,
             "robot": {
                 "length": robot.length,
                 "width": robot.width,

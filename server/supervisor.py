@@ -17,7 +17,8 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from navigator.messages import Command, CommandResult, Mode, NavigatorState, Start
+from navigator.messages import Command, CommandResult, EStop, Mode, NavigatorState, Start, Teleop
+from navigator.runtime import NavigatorConfig
 from server.channel import command_msg, read_result, read_state
 from server.navproc import NavProcConfig, navigator_main
 
@@ -48,6 +49,7 @@ class Supervisor:
         target: Callable = navigator_main,
         heartbeat_timeout: float = 1.0,
         startup_timeout: float = 60.0,
+        safety=None,
     ) -> None:
         self.config = config
         self.target = target
@@ -65,6 +67,8 @@ class Supervisor:
         self._watchdog: asyncio.Task | None = None
         self._started_at = 0.0
         self.listeners: list[Callable[[Snapshot], None]] = []
+        self.safety = safety  # server.safety.ZeroVelocity for a robot on the wire, else None
+        self._last_teleop: float | None = None  # monotonic time of the last teleop forwarded (the dead-man)
 
     # -- lifecycle -------------------------------------------------------------------------------
     async def start(self) -> None:
@@ -89,7 +93,13 @@ class Supervisor:
         self._reader = threading.Thread(target=self._read, args=(parent, self.proc), daemon=True, name="rownav-channel")
         self._reader.start()
 
+    def zero_velocity(self, why: str) -> None:
+        """A robot on the wire hears zero velocity from the supervisor itself."""
+        if self.safety is not None:
+            self.safety.stop(why)
+
     async def stop(self) -> None:
+        self.zero_velocity("supervisor shutting down")
         if self._watchdog is not None:
             self._watchdog.cancel()
             with contextlib.suppress(asyncio.CancelledError):
@@ -199,6 +209,7 @@ class Supervisor:
             if p is None or self.snap.fault is not None:
                 continue
             now = time.time()
+            self._deadman()
             if not p.is_alive():
                 self._fault(f"navigator process exited (exit code {p.exitcode})")
             elif self.snap.hello is None:
@@ -207,8 +218,16 @@ class Supervisor:
             elif now - max(self.snap.received, 0.0) > self.heartbeat_timeout:
                 self._fault(f"navigator not answering for {self.heartbeat_timeout:.1f} s: killed")
 
+    def _deadman(self) -> None:
+        st, t = self.snap.state, self._last_teleop
+        timeout = (self.snap.hello or {}).get("teleop_timeout_s", NavigatorConfig().teleop_timeout)  # the navigator's own
+        if t is not None and st is not None and st.mode is Mode.MANUAL and time.monotonic() - t > timeout:
+            self._last_teleop = None
+            self.zero_velocity("teleop dead-man")
+
     def _fault(self, cause: str) -> None:
         """The navigator is gone: report it, and show the robot stopped."""
+        self.zero_velocity(cause)
         self.snap.fault = cause
         st = self.snap.state
         if st is not None:
@@ -223,6 +242,10 @@ class Supervisor:
     # -- commands ---------------------------------------------------------------------------------
     async def command(self, cmd: Command, timeout: float = 3.0) -> CommandResult:
         mode = self.snap.state.mode if self.snap.state else Mode.IDLE
+        if isinstance(cmd, EStop):
+            self.zero_velocity(f"emergency stop by {cmd.source}")  # before the child hears of it
+        elif isinstance(cmd, Teleop):
+            self._last_teleop = time.monotonic()
         if isinstance(cmd, Start) and not self.alive:
             await self.spawn()
             t0 = time.monotonic()

@@ -14,7 +14,7 @@ LAYERS = [  # lowest first; a module may import its own layer and those below
     r"robot|perception|control|estimation|evaluate\.metrics|evaluate\.labels|evaluate\.report",
     r"behaviour",
     r"runtime|modes|reporting|presentation|record",
-    r"session|evaluate",
+    r"session|evaluate|replay",
     r"trial",
 ]
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from navigator.cli import detect, serve, sim, train, trial
+from navigator.cli import detect, replay, serve, sim, train, trial
 from navigator.cli.common import Help, UsageError, version
 
 __all__ = ["UsageError", "build_parser", "main"]
@@ -15,7 +15,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rownav", description="Vision-based navigation for arable fields", formatter_class=Help)
     p.add_argument("--version", action="version", version=f"rownav {version()}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=argparse.ArgumentParser)
-    for module in (detect, sim, trial, serve, train):
+    for module in (detect, sim, trial, serve, replay, train):
         module.add_parser(sub)
     return p
 
@@ -28,7 +28,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if args.command == "sim" and args.sim_command is None:
         print("rownav sim: choose what to simulate: `rownav sim render ...` (drive along a row, write frames and ground truth)"
-              " or `rownav sim dataset ...` (a randomised training set); see `rownav sim --help`", file=sys.stderr)  # fmt: skip
+              ", `rownav sim dataset ...` (a randomised training set), `rownav sim robot --ros2` (the simulator as a ROS 2 robot)"
+              " or `rownav sim record-bag ...` (a drive as a rosbag2); see `rownav sim --help`", file=sys.stderr)  # fmt: skip
         return 2
     try:
         return int(args.func(args) or 0)

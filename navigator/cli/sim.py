@@ -147,7 +147,7 @@ def cmd_sim_dataset(args: argparse.Namespace) -> int:
 
 def add_parser(sub) -> None:
     sim = sub.add_parser(formatter_class=Help, name="sim", help="the simulated field and robot")
-    simsub = sim.add_subparsers(dest="sim_command", metavar="render|dataset", parser_class=argparse.ArgumentParser)
+    simsub = sim.add_subparsers(dest="sim_command", metavar="render|dataset|robot|record-bag", parser_class=argparse.ArgumentParser)
     r = simsub.add_parser(
         formatter_class=Help, name="render", help="drive along the first row and write RGB, depth, masks and ground truth"
     )
@@ -164,4 +164,7 @@ def add_parser(sub) -> None:
     ds.add_argument("--seed", type=int, default=0, help="seed of the random fields and poses")
     ds.add_argument("--size", type=int, default=512, help="image size in pixels a side")
     ds.set_defaults(func=cmd_sim_dataset)
+    from navigator.cli import robot
+
+    robot.add_parsers(simsub)
 

@@ -31,8 +31,14 @@ class Robot:
     length: float = HEXMAN.length  # m, for the headland manoeuvre
     width: float = HEXMAN.width  # m
     advance: Callable[[float], None] | None = None  # simulation only: step the world dt seconds
-    ground_truth: Callable[[], Pose2D] | None = None  # simulation only
-    name: str = "robot"
+    ground_truth: Callable[[], Pose2D | None] | None = None  # simulation only
+    name: str = "robot"  # the robot's kind, as the state shows it: sim, ros2, replay
+    # a robot on the wire (ROS 2) also has these; the simulated twin needs none of them
+    wait_frame: Callable[[float], bool] | None = None  # block until a new camera frame (or the timeout): paces real time
+    health: Callable[[], str | None] | None = None  # why the robot cannot be driven now (a silent sensor), else None
+    sensors: Callable[[], list[dict]] | None = None  # each input's rate and age, for the operator
+    engage: Callable[[bool], None] | None = None  # the drive is in use (auto, paused, manual): publish; else stay silent
+    latency: Callable[[], float | None] | None = None  # ms from the stamp of the frame steered on to its command on the wire
 
 
 def sim_robot(world) -> Robot:

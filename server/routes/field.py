@@ -30,7 +30,8 @@ async def get_config(
     hello = sup.snap.hello or {}
     robot = hello.get("robot") or {"length": HEXMAN.length, "width": HEXMAN.width}
     return {
-        "field": settings.field,
+        "field": settings.field if hello.get("field", True) is not None else None,
+        "robot_kind": settings.robot,
         "seed": settings.seed,
         "fps": settings.fps,
         "max_linear": settings.max_linear,
@@ -49,6 +50,8 @@ async def get_field(sup: deps.SupervisorDep) -> dict:
     hello = sup.snap.hello
     if hello is None:
         raise HTTPException(status_code=503, detail="navigator starting")
+    if hello.get("field") is None:
+        raise HTTPException(status_code=404, detail="no field map: the robot is in a real field")
     from navigator.robot.sim.field import FieldConfig, generate_field
 
     f = generate_field(FieldConfig(**hello["field"]), hello["seed"])

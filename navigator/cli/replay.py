@@ -1,0 +1,118 @@
+"""``rownav replay PATH --out DIR``: recorded field data (a rosbag2, a video, a folder of
+images) through the navigator in shadow mode, frame by frame at full speed."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+
+from navigator.cli.common import Help, UsageError, add_coverage_options, check_rows, check_threads, output_folder
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    check_rows(args.rows)
+    check_threads(args.threads)
+    out = output_folder(args.out, "--out")
+    profile = None
+    if args.robot_config is not None or Path(args.path).is_dir() and (Path(args.path) / "metadata.yaml").exists():
+        try:
+            from navigator.robot.ros2.profile import ProfileError, load_profile
+        except ImportError as exc:
+            raise UsageError(f"replaying a bag needs the ROS 2 packages ({exc.name}): run ./scripts/setup.sh") from exc
+        try:
+            profile = load_profile(args.robot_config or "hexman")
+        except ProfileError as exc:
+            raise UsageError(str(exc)) from exc
+    if args.fps is not None and not 0.5 <= args.fps <= 120:
+        raise UsageError("--fps must be between 0.5 and 120")
+    from navigator.replay import ReplayError, open_recording, replay
+
+    try:
+        rec = open_recording(Path(args.path), profile, args.camera_topic, args.depth_topic, args.fps)
+    except ReplayError as exc:
+        raise UsageError(str(exc)) from exc
+    from tqdm import tqdm
+
+    from navigator.perception.pipeline import Detector
+
+    detector = Detector(threads=args.threads or min(2, os.cpu_count() or 1))
+    with tqdm(total=rec.total, desc="replay", unit="frame", file=sys.stderr) as bar:
+        result = replay(
+            rec, out, profile, args.direction, args.rows, detector=detector, progress=lambda i, n: bar.update(1), record=not args.no_record
+        )
+    s = result.summary
+    print(
+        f"rownav: {s['frames']} frames replayed at {s['fps']} fps: row found on {s['row_found_pct']} %, jitter {s['jitter_deg']}°, "
+        f"{s['eor_events']} EOR sightings; wrote {out / 'replay.csv'}, {out / 'summary.json'}"
+        + ("" if args.no_record else f", {out / 'replay.rrd'}")
+    )
+    if args.data and not args.no_record:
+        rid = register_replay(Path(args.data), out, s, args.path)
+        print(f"rownav: listed in the dashboard's recordings ({args.data}) as {rid}")
+    if result.error:
+        print(f"rownav: error: {result.error} ({s['frames']} frames read before it are kept in {out})", file=sys.stderr)
+        return 1
+    return 0
+
+
+def register_replay(data: Path, out: Path, summary: dict, source: str) -> str:
+    """A replay as one entry of the recordings the dashboard lists (the ``--data`` folder of
+    ``rownav serve``): its run.json and its recording, linked (or copied) as run.rrd."""
+    import json
+
+    data = output_folder(str(data), "--data")
+    data.mkdir(parents=True, exist_ok=True)
+    rid = "replay-" + time.strftime("%Y%m%d-%H%M%S")
+    n = 1
+    while (data / rid).exists():
+        n += 1
+        rid = f"replay-{time.strftime('%Y%m%d-%H%M%S')}-{n}"
+    folder = data / rid
+    folder.mkdir()
+    src = out / "replay.rrd"
+    try:
+        os.link(src, folder / "run.rrd")
+    except OSError:
+        shutil.copyfile(src, folder / "run.rrd")
+    meta = {
+        "id": rid,
+        "kind": "replay",
+        "start": time.strftime("%Y-%m-%dT%H:%M:%S"),
+        "field": Path(source).name,
+        "source": Path(source).name,
+        "outcome": "replay",
+        "cause": summary.get("error"),
+        "duration_s": round(summary["frames"] / max(summary.get("fps") or 1, 1e-6), 1),
+        **{k: summary[k] for k in ("frames", "row_found_pct", "jitter_deg", "eor_events")},
+    }
+    (folder / "run.json").write_text(json.dumps(meta, indent=1))
+    return rid
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser(
+        formatter_class=Help,
+        name="replay",
+        help="recorded field data (rosbag2, video, images) through the navigator in shadow mode",
+        description="Run perception and the navigator frame by frame over a rosbag2 folder (MCAP or sqlite3), a video file "
+        "or a folder of images, at full speed, driving nothing. Writes replay.csv (one row per frame), replay.rrd and summary.json.",
+    )
+    p.add_argument("path", help="a rosbag2 folder, a video file or a folder of images (in name order)")
+    p.add_argument("--out", required=True, metavar="DIR", help="folder for replay.csv, replay.rrd and summary.json")
+    p.add_argument(
+        "--robot-config", default=None, metavar="FILE", help="robot profile: topics, camera mount, depth encoding (default: hexman)"
+    )
+    p.add_argument("--camera-topic", default=None, metavar="T", help="colour image topic in the bag (default: the profile's)")
+    p.add_argument("--depth-topic", default=None, metavar="T", help="aligned depth topic in the bag (default: the profile's)")
+    p.add_argument(
+        "--fps", type=float, default=None, help="frame rate of a folder of images, or to override a video's (default 10 / the video's)"
+    )
+    add_coverage_options(p)
+    p.add_argument("--threads", type=int, default=None, help="perception threads (default: 2 or the cores there are)")
+    p.add_argument("--data", default="runs", help="recordings folder of the dashboard to list the replay in ('' for none)")
+    p.add_argument("--no-record", action="store_true", help="no replay.rrd (faster)")
+    p.set_defaults(func=cmd_replay)
