@@ -38,7 +38,15 @@ def wait_for(fn, timeout: float = 10.0, interval: float = 0.05):
 
 
 class Server:
-    def __init__(self, data: Path, token: str = "test-token", field: str = "tiny", viser: bool = False, rerun: bool = False) -> None:
+    def __init__(
+        self,
+        data: Path,
+        token: str = "test-token",
+        field: str = "tiny",
+        viser: bool = False,
+        rerun: bool = False,
+        extra: list[str] | None = None,
+    ) -> None:
         self.port = free_port()
         self.token = token
         self.url = f"http://127.0.0.1:{self.port}"
@@ -53,11 +61,12 @@ class Server:
             args += ["--rerun-port", str(free_port()), "--rerun-grpc-port", str(free_port())]
         else:
             args += ["--no-rerun"]
+        args += extra or []
         env = dict(os.environ, PYTHONUNBUFFERED="1")
         self.log = open(data.parent / f"server-{self.port}.log", "w")  # noqa: SIM115
         self.proc = subprocess.Popen(args, cwd=ROOT, stdout=self.log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
         self.client = httpx.Client(base_url=self.url, timeout=5.0)
-        wait_for(lambda: self.client.get("/api/field").status_code == 200, timeout=90)
+        wait_for(lambda: self.client.get("/api/field").status_code in (200, 404), timeout=90)  # 404: a robot without a map
         wait_for(lambda: self.client.get("/api/state").json()["seq"] > 0, timeout=30)
 
     def auth(self, operator: str = "tester") -> dict:

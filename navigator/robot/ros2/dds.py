@@ -64,7 +64,11 @@ def participant(domain_id: int = 0, interface: str | None = None) -> DomainParti
 
 
 def qos(reliability: str, depth: int) -> Qos:
-    rel = Policy.Reliability.Reliable(max_blocking_time=duration(milliseconds=100)) if reliability == "reliable" else Policy.Reliability.BestEffort
+    rel = (
+        Policy.Reliability.Reliable(max_blocking_time=duration(milliseconds=100))
+        if reliability == "reliable"
+        else Policy.Reliability.BestEffort
+    )
     return Qos(rel, Policy.History.KeepLast(depth), Policy.Durability.Volatile)
 
 
@@ -82,6 +86,7 @@ class LatestReader:
 
     def __init__(self, dp: DomainParticipant, ros_topic: str, msg_type: type, reliability: str = "best_effort", depth: int = 1) -> None:
         self.ros_topic = ros_topic
+        self.msg_type = msg_type
         self._lock = threading.Lock()
         self._new = threading.Condition(self._lock)
         self.latest: Sample | None = None
@@ -97,7 +102,7 @@ class LatestReader:
         except Exception:  # noqa: BLE001  a sample that does not decode
             self.bad += 1
             return
-        good = [s for s in samples if s is not None and _valid(s)]
+        good = [s for s in samples if isinstance(s, self.msg_type)]  # not the InvalidSample of a writer gone
         if not good:
             return
         now = time.monotonic()
@@ -124,11 +129,6 @@ class LatestReader:
         now = time.monotonic() if now is None else now
         s = self.latest
         return None if s is None else now - s.received
-
-
-def _valid(sample) -> bool:
-    info = getattr(sample, "sample_info", None)
-    return info is None or bool(getattr(info, "valid_data", True))
 
 
 class Writer:
