@@ -53,6 +53,39 @@ class BagMessage:
     msg: object  # the IDL struct
 
 
+def _mcap_file(path: Path) -> Path | None:
+    path = Path(path)
+    if path.suffix == ".mcap":
+        return path
+    files = sorted(path.glob("*.mcap")) if path.is_dir() else []
+    return files[0] if len(files) == 1 else None
+
+
+def _stream_mcap(path: Path, topics: list[str] | None) -> Iterator[tuple[str, str, int, bytes]]:
+    """(topic, ROS type, log time ns, CDR bytes) of an MCAP read front to back, without its
+    summary: a recording cut short (power lost in the field) reads up to where it stops."""
+    from mcap.records import Channel, Message, Schema
+    from mcap.stream_reader import StreamReader
+
+    schemas: dict[int, str] = {}
+    channels: dict[int, tuple[str, str]] = {}
+    with open(path, "rb") as fh:
+        for rec in StreamReader(fh).records:
+            if isinstance(rec, Schema):
+                schemas[rec.id] = rec.name
+            elif isinstance(rec, Channel):
+                channels[rec.id] = (rec.topic, schemas.get(rec.schema_id, ""))
+            elif isinstance(rec, Message):
+                topic, ros_type = channels.get(rec.channel_id, ("", ""))
+                if topics is None or topic in topics:
+                    yield topic, ros_type, rec.log_time, rec.data
+
+
+def _truncated(exc: Exception) -> bool:
+    text = str(exc).lower()
+    return "magic" in text or "end of file" in text or "truncat" in text or "footer" in text
+
+
 def bag_topics(path: Path) -> dict[str, str]:
     """Topic -> ROS type of a rosbag2 folder (or MCAP / db3 file)."""
     from rosbags.highlevel import AnyReader
@@ -61,7 +94,20 @@ def bag_topics(path: Path) -> dict[str, str]:
         with AnyReader([Path(path)]) as reader:
             return {c.topic: c.msgtype for c in reader.connections}
     except Exception as exc:  # noqa: BLE001  rosbags raises many kinds; each is a bad bag to the user
-        raise BagError(f"{path}: not a readable rosbag2 ({exc})") from exc
+        mcap = _mcap_file(path)
+        if mcap is None or not _truncated(exc):
+            raise BagError(f"{path}: not a readable rosbag2 ({exc})") from exc
+    found: dict[str, str] = {}
+    try:  # a cut-short MCAP: its channels come before their first messages
+        for n, (topic, ros_type, _, _) in enumerate(_stream_mcap(mcap, None)):
+            found.setdefault(topic, ros_type)
+            if n > 2000:
+                break
+    except Exception:  # noqa: BLE001  the end of what was written
+        pass
+    if not found:
+        raise BagError(f"{path}: not a readable rosbag2 (no messages before the file ends)")
+    return found
 
 
 def read_bag(path: Path, topics: list[str]) -> Iterator[BagMessage]:
@@ -73,7 +119,11 @@ def read_bag(path: Path, topics: list[str]) -> Iterator[BagMessage]:
         reader = AnyReader([Path(path)])
         reader.open()
     except Exception as exc:  # noqa: BLE001
-        raise BagError(f"{path}: not a readable rosbag2 ({exc})") from exc
+        mcap = _mcap_file(path)
+        if mcap is None or not _truncated(exc):
+            raise BagError(f"{path}: not a readable rosbag2 ({exc})") from exc
+        yield from _read_cut_short(path, mcap, topics)
+        return
     try:
         conns = [c for c in reader.connections if c.topic in topics]
         for c in conns:
@@ -95,3 +145,23 @@ def read_bag(path: Path, topics: list[str]) -> Iterator[BagMessage]:
             reader.close()
         except Exception:  # noqa: BLE001
             pass
+
+
+def _read_cut_short(path: Path, mcap: Path, topics: list[str]) -> Iterator[BagMessage]:
+    n = 0
+    try:
+        for topic, ros_type, t_ns, raw in _stream_mcap(mcap, topics):
+            cls = msgs.BY_ROS_NAME.get(ros_type)
+            if cls is None:
+                raise BagError(f"{path}: topic {topic} has type {ros_type}, which rownav does not read")
+            try:
+                msg = cls.deserialize(bytes(raw))
+            except Exception as exc:  # noqa: BLE001
+                raise BagError(f"{path}: a {ros_type} message on {topic} does not decode ({exc})") from exc
+            n += 1
+            yield BagMessage(topic, t_ns * 1e-9, msg)
+    except BagError:
+        raise
+    except Exception as exc:  # noqa: BLE001  where the writing stopped
+        raise BagError(f"{path}: the bag ends early (cut short after {n} messages: {exc or type(exc).__name__})") from exc
+    raise BagError(f"{path}: the bag ends early (cut short after {n} messages, no summary)")
