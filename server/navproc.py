@@ -71,6 +71,8 @@ class RunRecorder:
         self.rec = RerunRecorder(self.path, recording_id=f"run-{self.id}", field=field, body=body) if cfg.record else None
         self.live = RerunRecorder(None, field=field, stream=live_stream, body=body) if live_stream is not None else None
         self.log = new_track_log()
+        self.latencies: list[float] = []  # ms, camera stamp to command on the wire (a robot on the wire)
+        self._latency_frame: int | None = None
         self.t0: float | None = None
         store.write_meta(self.id, self.meta(outcome="running"))
         self._meta_written = time.monotonic()
@@ -98,6 +100,9 @@ class RunRecorder:
         self.log["behaviour"].append(state.behaviour.value)
         self.log["fsm"].append(state.fsm_state or "")
         self.log["row"].append(state.row_index)
+        if state.latency_ms is not None and state.frame is not None and state.frame != self._latency_frame:
+            self.latencies.append(state.latency_ms)  # once per frame steered on
+            self._latency_frame = state.frame
         if time.monotonic() - self._meta_written >= META_EVERY_S:  # the list shows a run under way growing
             self.store.write_meta(self.id, self.meta(outcome="running", rows_done=state.rows_done))
             self._meta_written = time.monotonic()
@@ -119,6 +124,9 @@ class RunRecorder:
             outcome = "stopped"
         elif state.mode in (Mode.AUTO, Mode.PAUSED, Mode.MANUAL):
             outcome, cause = "interrupted", f"the supervisor shut down during the run ({state.mode.value})"
+        if self.latencies:
+            figures["latency_median_ms"] = round(float(np.median(self.latencies)), 1)
+            figures["latency_p95_ms"] = round(float(np.percentile(self.latencies, 95)), 1)
         meta = self.meta(outcome=outcome, cause=cause, rows_done=state.rows_done, **figures)
         self.store.write_meta(self.id, meta)
         return meta

@@ -93,13 +93,13 @@ class Supervisor:
         self._reader = threading.Thread(target=self._read, args=(parent, self.proc), daemon=True, name="rownav-channel")
         self._reader.start()
 
-    def zero_velocity(self, why: str) -> None:
+    def zero_velocity(self, why: str, wait: bool = False) -> None:
         """A robot on the wire hears zero velocity from the supervisor itself."""
         if self.safety is not None:
-            self.safety.stop(why)
+            self.safety.stop(why, wait=wait)
 
     async def stop(self) -> None:
-        self.zero_velocity("supervisor shutting down")
+        self.zero_velocity("supervisor shutting down", wait=True)  # every repeat out before the process ends
         if self._watchdog is not None:
             self._watchdog.cancel()
             with contextlib.suppress(asyncio.CancelledError):

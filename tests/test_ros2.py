@@ -197,6 +197,10 @@ def bridge(tmp_path):
     time.sleep(1.0)  # discovery
     yield robot, link, log
     robot.drive.close()
+    _ALIVE.append((robot, link, log))  # DDS entities stay until the process ends: none is freed under a listener
+
+
+_ALIVE: list = []
 
 
 def test_drive_publishes_only_while_engaged_at_the_command_rate(bridge):
@@ -255,3 +259,32 @@ def test_stale_frames_are_not_steered_on_and_silence_is_a_fault(bridge):
     assert robot.health() == "camera /camera/color/image_raw silent for 0.5 s"
     names = {s["name"]: s for s in robot.sensors()}
     assert names["color"]["ok"] is False and names["odom"]["age_s"] is None
+
+
+def test_the_supervisor_sends_zero_when_its_own_dead_man_fires():
+    """The supervisor watches teleop itself: once the last teleop is older than the
+    navigator's dead-man time, it sends zero on its own writer."""
+    from navigator.messages import Mode
+    from server.navproc import NavProcConfig
+    from server.supervisor import Supervisor
+
+    class Safety:
+        def __init__(self):
+            self.stops = []
+
+        def stop(self, why, wait=False):
+            self.stops.append(why)
+
+    safety = Safety()
+    sup = Supervisor(NavProcConfig(), safety=safety)
+    sup.snap.hello = {"teleop_timeout_s": 0.3}
+    state = type("S", (), {"mode": Mode.MANUAL})()
+    sup.snap.state = state
+    sup._last_teleop = time.monotonic()
+    sup._deadman()
+    assert safety.stops == []  # fresh teleop
+    sup._last_teleop = time.monotonic() - 0.31
+    sup._deadman()
+    assert safety.stops == ["teleop dead-man"]
+    sup._deadman()
+    assert safety.stops == ["teleop dead-man"]  # once per silence

@@ -29,6 +29,10 @@ def loop(tmp_path_factory):
     yield srv, log, robot
     srv.close()
     robot.close()
+    _ALIVE.append(log)
+
+
+_ALIVE: list = []  # DDS entities stay until the process ends: none is freed under a listener
 
 
 def test_a_row_is_followed_a_switch_done_and_the_next_row_entered_over_dds(loop):
@@ -151,3 +155,4 @@ def test_a_silent_camera_stops_the_robot_and_names_the_topic(tmp_path):
         srv.close()
         stop.set()
         th.join(timeout=5)
+        _ALIVE.append((node, log))

@@ -153,6 +153,10 @@ function update(s) {
   $("warning").hidden = !warn; $("warning").textContent = warn ? `⚠ ${warn}` : ""; $("warning").title = warn;
   for (const [k, on] of Object.entries(s.lamps || {})) { const el = $(`lamp-${k}`); if (el) el.classList.toggle("on", !!on); }
   $("fps").textContent = fmt(s.fps, 1);
+  sensorLamps(s);
+  $("robot-kind").textContent = s.robot || "sim";
+  $("cmd-latency-wrap").hidden = s.latency_ms == null;
+  $("cmd-latency").textContent = fmt(s.latency_ms, 0);
   $("cmd-v").textContent = fmt(s.cmd.v); $("cmd-w").textContent = fmt(s.cmd.w);
   const p = s.perception || {};
   $("dtheta").textContent = fmt(p.dtheta_deg, 1); $("dl").textContent = fmt(p.dl_px, 0);
@@ -243,7 +247,7 @@ function drawTimeline() {
 function drawMap() {
   const c = $("map"), g = c.getContext("2d"), W = c.width, H = c.height;
   g.clearRect(0, 0, W, H);
-  const f = state.field; if (!f) return;
+  const f = state.field; if (!f) { drawTrackOnly(g, W, H); return; }
   const xs = [-f.headland, f.row_length + f.headland];
   const ys = f.rows.flat().map((p) => p[1]);
   const y0 = Math.min(...ys) - f.verge - f.row_spacing, y1 = Math.max(...ys) + f.verge + f.row_spacing;
@@ -272,6 +276,49 @@ function drawMap() {
   g.restore();
   g.fillStyle = "#555"; g.font = "11px system-ui";
   g.fillText(`${done.filter(Boolean).length}/${f.rows.length} rows done · ${f.name}`, 12, 16);
+}
+
+function drawTrackOnly(g, W, H) {
+  // a robot in a real field: no map, only the driven track around the robot, with a 1 m grid
+  const s = state.last;
+  const pts = state.track.slice();
+  if (s) { const p = s.pose_true || s.pose; pts.push([p.x, p.y]); }
+  if (!pts.length) pts.push([0, 0]);
+  const xs = pts.map((p) => p[0]), ys = pts.map((p) => p[1]);
+  const cx = (Math.min(...xs) + Math.max(...xs)) / 2, cy = (Math.min(...ys) + Math.max(...ys)) / 2;
+  const span = Math.max(4, Math.max(...xs) - Math.min(...xs) + 2, (Math.max(...ys) - Math.min(...ys) + 2) * W / H);
+  const sc = (W - 20) / span;
+  const X = (x) => W / 2 + (x - cx) * sc, Y = (y) => H / 2 - (y - cy) * sc;
+  g.strokeStyle = "#e6e1d6"; g.lineWidth = 1;
+  for (let x = Math.floor(cx - span); x <= cx + span; x++) { g.beginPath(); g.moveTo(X(x), 0); g.lineTo(X(x), H); g.stroke(); }
+  for (let y = Math.floor(cy - span); y <= cy + span; y++) { g.beginPath(); g.moveTo(0, Y(y)); g.lineTo(W, Y(y)); g.stroke(); }
+  g.strokeStyle = "#d62728"; g.lineWidth = 1.5; g.beginPath();
+  state.track.forEach((p, i) => (i ? g.lineTo(X(p[0]), Y(p[1])) : g.moveTo(X(p[0]), Y(p[1]))));
+  g.stroke();
+  if (s) {
+    const p = s.pose_true || s.pose, body = state.config && state.config.robot;
+    g.save(); g.translate(X(p.x), Y(p.y)); g.rotate(-p.yaw);
+    if (body) { g.fillStyle = "#e67e22"; g.fillRect(-body.length / 2 * sc, -body.width / 2 * sc, body.length * sc, body.width * sc); }
+    g.restore();
+  }
+  g.fillStyle = "#555"; g.font = "11px system-ui";
+  g.fillText("no field map (a real field): the odometry track, 1 m grid", 12, 16);
+}
+
+function sensorLamps(s) {
+  // one lamp per topic of a robot on the wire; its title says the rate and the age
+  const box = $("sensor-lamps"), list = s.sensors || [];
+  box.hidden = !list.length;
+  for (const x of list) {
+    let el = document.getElementById(`lamp-topic-${x.name}`);
+    if (!el) {
+      el = document.createElement("span"); el.className = "lamp"; el.id = `lamp-topic-${x.name}`;
+      el.textContent = { camera_info: "info", ground_truth: "truth", color: "rgb" }[x.name] || x.name;
+      box.appendChild(el);
+    }
+    el.classList.toggle("on", !!x.ok);
+    el.title = `${x.topic}: ${fmt(x.rate_hz, 1)} Hz, ` + (x.age_s == null ? "nothing received" : `last ${fmt(1000 * x.age_s, 0)} ms ago`);
+  }
 }
 
 function rowsDone(f) {
@@ -322,7 +369,9 @@ async function boot() {
   if (state.config && state.config.rerun_url) { $("rerun-link").href = state.config.rerun_url; $("rerun-link").hidden = false; }
   for (let i = 0; i < 60 && !state.field; i++) {
     const r = await fetch("/api/field");
-    if (r.ok) state.field = await r.json(); else await new Promise((res) => setTimeout(res, 500));
+    if (r.ok) state.field = await r.json();
+    else if (r.status === 404) break;  // a robot in a real field: no map to wait for
+    else await new Promise((res) => setTimeout(res, 500));
   }
   try { state.track = (await (await fetch("/api/track")).json()).points; } catch (e) { state.track = []; }
   recordings();

@@ -37,6 +37,9 @@ def idle_state(fault: str | None) -> dict:
         "frame": None,
         "manual_by": None,
         "planned_path": None,
+        "robot": "sim",
+        "sensors": None,
+        "latency_ms": None,
     }
 
 
@@ -48,6 +51,7 @@ def state_json(sup: Supervisor, settings: deps.ServeSettings) -> dict:
     d = idle_state(snap.fault) if s is None else s.model_dump(mode="json")
     alive = sup.alive
     age = now - snap.received if snap.received else None
+    sensors = {x.name: x.ok for x in s.sensors} if s is not None and s.sensors else None
     d.update(
         {
             "navigator_pid": sup.pid if alive else None,
@@ -58,8 +62,8 @@ def state_json(sup: Supervisor, settings: deps.ServeSettings) -> dict:
             "heartbeat_age_s": round(age, 3) if age is not None else None,
             "sent": snap.sent,
             "lamps": {
-                "camera": bool(alive and s is not None and s.frame is not None),
-                "odometry": bool(alive and s is not None),
+                "camera": bool(alive and s is not None and s.frame is not None and (sensors is None or sensors.get("color"))),
+                "odometry": bool(alive and s is not None and (sensors is None or sensors.get("odom"))),
                 "heartbeat": bool(alive and age is not None and age < settings.heartbeat_timeout),
                 "frame_rate": bool(alive and snap.fps >= 0.8 * settings.fps),
             },

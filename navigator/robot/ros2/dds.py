@@ -9,6 +9,7 @@ Cyclone's default discovery on it).
 
 from __future__ import annotations
 
+import atexit
 import os
 import threading
 import time
@@ -53,6 +54,7 @@ def dds_config(interface: str | None = None) -> str | None:
 
 
 _domains: dict[int, Domain] = {}
+_participants: list[DomainParticipant] = []
 
 
 def participant(domain_id: int = 0, interface: str | None = None) -> DomainParticipant:
@@ -60,7 +62,28 @@ def participant(domain_id: int = 0, interface: str | None = None) -> DomainParti
     config = dds_config(interface)
     if config is not None and domain_id not in _domains:
         _domains[domain_id] = Domain(domain_id, config)
-    return DomainParticipant(domain_id)
+    dp = DomainParticipant(domain_id)
+    if not _participants:
+        atexit.register(close_all)
+    _participants.append(dp)
+    return dp
+
+
+def close_all() -> None:
+    """Delete every participant (and its readers, writers and listeners) while the interpreter
+    still runs: left to the interpreter's own end, a listener waiting for the GIL hangs the exit."""
+    while _participants:
+        dp = _participants.pop()
+        ref = getattr(dp, "_ref", None)
+        if ref is not None and ref in dp._entities:
+            del dp._entities[ref]
+            dp._delete(ref)
+    for d in list(_domains.values()):
+        ref = getattr(d, "_ref", None)
+        if ref is not None and ref in d._entities:
+            del d._entities[ref]
+            d._delete(ref)
+    _domains.clear()
 
 
 def qos(reliability: str, depth: int) -> Qos:
