@@ -189,3 +189,4 @@ class NavigatorState(_State):
     robot: str = "sim"  # the robot's kind: sim, ros2, replay
     sensors: list[SensorMsg] | None = None  # a robot on the wire: each topic's rate and age
     latency_ms: float | None = None  # camera stamp to published command, this step (a robot on the wire)
+    sensor_fault: str | None = None  # a sensor not steered on now ("camera: black frames"); lasting 0.5 s, it pauses the run

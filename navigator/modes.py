@@ -88,7 +88,7 @@ class ModeMachine:
             return Transition(True, f"paused by {cmd.source}")
         if self.mode is not Mode.PAUSED:
             return Transition(False, f"cannot resume in {self.mode.value}")
-        self.mode, self.resume_pending = Mode.AUTO, True
+        self.mode, self.resume_pending, self.cause = Mode.AUTO, True, None
         return Transition(True, f"resumed by {cmd.source}")
 
     def _takeover_release(self, cmd: Takeover | Release, running: bool) -> Transition:

@@ -19,7 +19,7 @@ import asyncio
 import time
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from navigator.behaviour.field import FieldNavigationConfig, FieldNavigator, Outcome
 from navigator.estimation import HeadingFilterConfig, PoseEstimator
@@ -38,6 +38,7 @@ from navigator.modes import ModeMachine
 from navigator.reporting import in_frame_of, perception_msg, pose_msg
 from navigator.robot.protocols import CameraFrame, VelocityCommand
 from navigator.robot.robot import Robot
+from navigator.sensor_guard import SensorWatch, depth_problem, frame_problem, slowed
 
 
 @dataclass(frozen=True)
@@ -76,6 +77,8 @@ class Navigator:
         self._last_step_t: float | None = None
         self.last_frame: CameraFrame | None = None
         self.last_detection = None
+        self.sensor_watch = SensorWatch()
+        self._last_cmd = VelocityCommand.stop()
         self.note("navigator ready")
 
     # -- plumbing -----------------------------------------------------------------------------
@@ -123,6 +126,8 @@ class Navigator:
             self.robot.drive.stop()
         if t.begin:
             self._begin_automation()
+        if t.accepted and self.mode is Mode.AUTO:
+            self.sensor_watch.reset()  # started or resumed: a problem counts afresh
         if t.accepted:
             self.note(t.message)
         return CommandResult(accepted=t.accepted, mode=self.mode, message=t.message)
@@ -161,14 +166,23 @@ class Navigator:
         auto = self.mode is Mode.AUTO and self.automation is not None
         want_frame = (auto and self._needs_frame) or cfg.always_capture
         frame = det = None
+        problem: str | None = None  # a sensor this step cannot be steered on
         t_cap = t_det = t_beh = 0.0
         if want_frame:
             t0 = time.perf_counter()
             try:
                 frame = r.camera.capture()
             except Exception as exc:  # a bad frame is not a crash: the behaviour sees no frame
-                self.note(f"camera error: {exc}")
+                problem = "camera: no frames"
+                if self.sensor_watch.problem != problem:
+                    self.note(f"camera error: {exc}")
                 frame = None
+            if frame is not None:
+                problem = frame_problem(frame)
+                if problem is not None:
+                    frame = None  # never steered on
+                elif (problem := depth_problem(frame)) is not None:
+                    frame = replace(frame, depth=None)
             t1 = time.perf_counter()
             if frame is not None:
                 try:
@@ -191,6 +205,17 @@ class Navigator:
             self.rows_done = out.rows_done
             cmd = out.cmd
             self._needs_frame = out.needs_frame
+            problem = problem or self.sensor_watch.odometry_problem(now, reading, self._last_cmd)
+            was = self.sensor_watch.problem
+            if self.sensor_watch.update(now, problem):
+                w = self.sensor_watch
+                self.modes.mode, self.modes.cause = Mode.PAUSED, f"{w.problem} for {w.pause_after:g} s: paused; resume when it is back"
+                self.note(f"paused: {w.problem}")
+                cmd = VelocityCommand.stop()
+            elif problem is not None:
+                if problem != was:
+                    self.note(f"{problem}: slowing down, not steering on it")
+                cmd = slowed(cmd)
             if out.outcome is Outcome.DONE:
                 self.modes.mode, self.modes.cause = Mode.DONE, "field complete"
                 cmd = VelocityCommand.stop()
@@ -202,6 +227,9 @@ class Navigator:
         if r.engage is not None:
             r.engage(self.mode in (Mode.AUTO, Mode.PAUSED, Mode.MANUAL))
         r.drive.send(cmd)
+        self._last_cmd = cmd
+        if not auto:
+            self.sensor_watch.update(now, problem if want_frame else None)
         self.last_frame, self.last_detection = frame, det
         state = self._state(now, frame, det, pose, reading.pose, cmd, TimingsMsg(capture_ms=t_cap, perception_ms=t_det, behaviour_ms=t_beh))
         self.state = state
@@ -252,6 +280,7 @@ class Navigator:
             robot=r.name,
             sensors=sensors,
             latency_ms=latency,
+            sensor_fault=self.sensor_watch.problem,
         )
 
     # -- loops ---------------------------------------------------------------------------------

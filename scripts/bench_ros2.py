@@ -45,7 +45,8 @@ def over_dds(field: str, seed: int, corner: str, camera: str, tmp: Path, domain:
         wait_for(lambda: srv.state()["mode"] in ("done", "fault"), timeout=timeout, interval=1.0)
         wall = time.monotonic() - t0
         state = srv.state()
-        wait_for(lambda: srv.state()["last_run"] is not None, timeout=30)
+        print(f"over DDS: ended {state['mode']} ({state['cause']}) after {wall:.0f} s", flush=True)
+        wait_for(lambda: srv.state()["last_run"] is not None, timeout=120)
         run = srv.state()["last_run"]
     finally:
         srv.close()
@@ -127,15 +128,23 @@ def main() -> int:
     ap.add_argument("--bag-seconds", type=float, default=60.0)
     ap.add_argument("--timeout", type=float, default=2400.0, help="wall seconds allowed for the DDS run")
     ap.add_argument("--skip-loop", action="store_true", help="only the replay speed")
+    ap.add_argument("--only-dds", action="store_true", help="only the run over DDS, merged into --json's other figures")
     ap.add_argument("--json", default=None)
+    ap.add_argument("--work", default=None, help="keep the runs, bags and logs in this folder (default: a temporary one)")
     a = ap.parse_args()
     w, h = (int(v) for v in a.camera.split("x"))
     report = new_report(benchmark="bench_ros2", field=a.field, seed=a.seed, corner=a.corner, camera=a.camera)
     with tempfile.TemporaryDirectory() as d:
-        tmp = Path(d)
+        tmp = Path(a.work or d)
+        tmp.mkdir(parents=True, exist_ok=True)
         if not a.skip_loop:
             report["over_dds"] = over_dds(a.field, a.seed, a.corner, a.camera, tmp, 150, a.timeout)
             print("over DDS:", report["over_dds"], flush=True)
+            if a.only_dds and a.json and Path(a.json).exists():
+                old = json.loads(Path(a.json).read_text())
+                report.update({k: old[k] for k in ("in_process", "replay") if k in old})
+                emit_report(report, a.json)
+                return 0
             report["in_process"] = in_process(a.field, a.seed, a.corner, (w, h))
             print("in process:", report["in_process"], flush=True)
         report["replay"] = replay_speed(a.field, a.bag_seconds, tmp)

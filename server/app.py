@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import threading
 import time
 from contextlib import asynccontextmanager
 from pathlib import Path
@@ -20,6 +21,7 @@ from fastapi.responses import FileResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 
 from server.deps import ServeSettings, Views
+from server.guards import Guards
 from server.navproc import NavProcConfig
 from server.routes import control, field, recordings, state
 from server.routes.state import state_json
@@ -45,6 +47,7 @@ def _supervisor(settings: ServeSettings, store: RunStore) -> Supervisor:
         robot_config=settings.robot_config,
         domain_id=settings.domain_id,
         dds_interface=settings.dds_interface,
+        faults=settings.faults,
         map_field=settings.robot == "sim" or _has_ground_truth(settings),
     )
     safety = None
@@ -93,6 +96,7 @@ def create_app(settings: ServeSettings, supervisor: Supervisor | None = None, sc
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
+        app.state.loop = asyncio.get_running_loop()
         store.mark_interrupted()
         await sup.start()
         if settings.viser_port is not None:
@@ -112,18 +116,22 @@ def create_app(settings: ServeSettings, supervisor: Supervisor | None = None, sc
             await sup.stop()
 
     app = FastAPI(title="rownav supervisor", lifespan=lifespan)
+    app.add_middleware(Guards)
     app.state.supervisor, app.state.settings, app.state.store, app.state.views = sup, settings, store, views
+    app.state.closing = threading.Event()  # set at shutdown: the streams end
 
     @app.exception_handler(RequestValidationError)
     async def invalid_request(request: Request, exc: RequestValidationError) -> JSONResponse:
         # the errors without the offending input (it may be NaN, which JSON cannot carry)
-        detail = [{"loc": list(e.get("loc", ())), "msg": e.get("msg", "invalid")} for e in exc.errors()]
+        detail = [
+            {"loc": list(e.get("loc", ())), "msg": e.get("msg", "invalid"), "type": e.get("type", "value_error")} for e in exc.errors()
+        ]
         return JSONResponse({"detail": detail}, status_code=422)
 
     for r in (state.router, control.router, recordings.router, field.router):
         app.include_router(r)
 
-    @app.get("/")
+    @app.get("/", include_in_schema=False)
     async def index() -> FileResponse:
         return FileResponse(WEB / "index.html", headers={"Cache-Control": "no-store"})
 

@@ -1,15 +1,64 @@
 """``rownav serve`` once its options are checked (``navigator.cli.serve``): the supervisor with
-the dashboard and the simulated robot, on uvicorn."""
+the dashboard and the robot, on uvicorn.
+
+Shutdown (SIGTERM, Ctrl-C) stops the robot first, then closes the streams: uvicorn on its own
+waits for every open connection, and the dashboard always holds one (the camera stream)."""
 
 from __future__ import annotations
 
 import argparse
+import asyncio
+import ipaddress
+import os
+import sys
 from pathlib import Path
 
 import uvicorn
 
 from server.app import create_app
 from server.deps import ServeSettings
+
+GRACEFUL_S = 2.0  # what open streams get to finish after the robot has stopped
+
+
+class RownavServer(uvicorn.Server):
+    """uvicorn whose exit begins with the robot: the supervisor stops it (and a ROS 2 robot hears
+    zero velocity) and the streams end, before uvicorn waits for connections."""
+
+    def __init__(self, config: uvicorn.Config, app) -> None:
+        super().__init__(config)
+        self.rownav_app = app
+        app.state.server_state = self.server_state  # its connections: the state socket paces each client by its pongs
+
+    def handle_exit(self, sig, frame) -> None:
+        app = self.rownav_app
+        app.state.closing.set()  # the MJPEG and WebSocket loops end at their next turn
+        loop = getattr(app.state, "loop", None)
+        if loop is not None and not loop.is_closed():
+            loop.call_soon_threadsafe(lambda: asyncio.ensure_future(app.state.supervisor.stop()))
+        super().handle_exit(sig, frame)
+
+
+def beyond_loopback(host: str) -> bool:
+    if host in ("localhost", ""):
+        return host == ""
+    try:
+        return not ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return True  # a host name: whatever it resolves to is not known to be loopback
+
+
+def show_token(token: str, data: Path) -> str:
+    """The generated token goes to the terminal once, never into a log: with the output not a
+    terminal, it is written to ``DATA/token`` (readable by this user only) and the log says where."""
+    if sys.stdout.isatty():
+        return f"rownav: control token (shown once; set --token or ROWNAV_TOKEN to choose one): {token}"
+    path = data / "token"
+    data.mkdir(parents=True, exist_ok=True)
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    with os.fdopen(fd, "w") as fh:
+        fh.write(token + "\n")
+    return f"rownav: control token written to {path} (this user only; the output is not a terminal, so it is not shown)"
 
 
 def serve(args: argparse.Namespace, data: Path, token: str, generated: bool) -> int:
@@ -29,12 +78,22 @@ def serve(args: argparse.Namespace, data: Path, token: str, generated: bool) -> 
         robot_config=args.robot_config,
         domain_id=args.domain_id,
         dds_interface=args.dds_interface,
+        faults=args.fault,
     )
     app = create_app(settings)
     url = f"http://{args.host}:{args.port}/"
     robot = "simulated robot" if args.robot == "sim" else f"ROS 2 robot {args.robot_config}, DDS domain {args.domain_id}"
     print(f"rownav: dashboard at {url}  ({robot}, field {args.field}, seed {args.seed})", flush=True)
+    if beyond_loopback(args.host):
+        print(
+            f"rownav: warning: listening on {args.host}, beyond this machine: anyone who can reach it sees the state, the camera and "
+            "the recordings; control needs the token" + ("" if not generated else " (a generated one: keep it private)"),
+            file=sys.stderr,
+            flush=True,
+        )
     if generated:
-        print(f"rownav: control token (printed once; set --token or ROWNAV_TOKEN to choose one): {token}", flush=True)
-    uvicorn.run(app, host=args.host, port=args.port, log_level="warning")
+        print(show_token(token, data), flush=True)
+    # ws="websockets": the implementation with ping/pong, which the state socket paces each client by
+    config = uvicorn.Config(app, host=args.host, port=args.port, log_level="warning", timeout_graceful_shutdown=GRACEFUL_S, ws="websockets")
+    RownavServer(config, app).run()
     return 0

@@ -37,6 +37,7 @@ class ServeSettings:
     robot_config: str | None = None  # profile name or TOML path
     domain_id: int = 0
     dds_interface: str | None = None
+    faults: str | None = None  # --fault SPEC (the simulated robot)
 
 
 @dataclass
@@ -74,9 +75,33 @@ def authorised(request: Request, authorization: str | None = Header(default=None
         raise HTTPException(status_code=401, detail="missing or wrong token", headers={"WWW-Authenticate": "Bearer"})
 
 
+OPERATOR_MAX = 40
+
+
+def operator_name(raw: str | None, host: str | None) -> str:
+    """The name an operator gives (``X-Operator``), as people read it: HTTP carries header bytes,
+    which the server hands over as Latin-1; a name sent as UTF-8 (Jörg) is decoded as such,
+    and so is one percent-encoded (a browser can send only Latin-1 headers: the dashboard
+    encodes). Control characters go; a blank name is the caller's address, marked as such."""
+    from urllib.parse import unquote
+
+    text = raw or ""
+    try:
+        text = text.encode("latin-1").decode("utf-8")
+    except (UnicodeEncodeError, UnicodeDecodeError):
+        pass
+    if "%" in text:
+        text = unquote(text, errors="replace")
+    name = "".join(c for c in text if c.isprintable()).strip()[:OPERATOR_MAX]
+    return name or f"anonymous ({host or 'unknown'})"
+
+
 def operator(request: Request, x_operator: str | None = Header(default=None)) -> str:
-    name = (x_operator or "").strip()[:40]
-    return name or (request.client.host if request.client else "operator")
+    return operator_name(x_operator, request.client.host if request.client else None)
+
+
+def lease_id(x_lease: str | None = Header(default=None)) -> str | None:
+    return x_lease
 
 
 SupervisorDep = Annotated[Supervisor, Depends(supervisor)]
@@ -84,3 +109,4 @@ StoreDep = Annotated[RunStore, Depends(store)]
 SettingsDep = Annotated[ServeSettings, Depends(settings)]
 ViewsDep = Annotated[Views, Depends(views)]
 OperatorDep = Annotated[str, Depends(operator)]
+LeaseDep = Annotated[str | None, Depends(lease_id)]

@@ -11,10 +11,12 @@ with the run's outcome and figures (coverage and cross-track from the simulator'
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import dataclasses
 import math
 import os
 import signal
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +26,7 @@ import numpy as np
 
 from navigator.record import encode_frame
 from server.channel import read_command, result_msg, run_msg, state_msg
+from server.runs import recording_url
 
 
 @dataclass(frozen=True)
@@ -45,6 +48,7 @@ class NavProcConfig:
     domain_id: int = 0
     dds_interface: str | None = None
     map_field: bool = True  # a ROS 2 robot: the field behind it is `field` (a simulated robot), else none
+    faults: str | None = None  # sensor faults injected into the simulated robot (navigator/robot/sim/faults.py)
 
 
 META_EVERY_S = 5.0  # how often a run under way rewrites its run.json (duration, rows done)
@@ -85,7 +89,7 @@ class RunRecorder:
             "robot": self.cfg.robot,
             "seed": self.cfg.seed,
             "duration_s": round(time.time() - self.started, 1),
-            "rrd": str(self.path) if self.cfg.record else None,
+            "rrd": recording_url(self.id) if self.cfg.record else None,
             **extra,
         }
 
@@ -107,14 +111,9 @@ class RunRecorder:
             self.store.write_meta(self.id, self.meta(outcome="running", rows_done=state.rows_done))
             self._meta_written = time.monotonic()
 
-    def finish(self, state) -> dict:
-        if self.rec is not None:
-            self.rec.close()
-        figures = {}
-        try:
-            figures = self.figures(state) if self.field is not None else {}
-        except Exception as exc:  # the figures are a report, never a reason to lose the run
-            figures = {"figures_error": str(exc)}
+    def end(self, state) -> dict:
+        """The run's end: its outcome written at once (the recording is closed and the figures
+        computed after, by ``with_figures``: a run cut off meanwhile still says how it ended)."""
         # a run that ends idle was stopped by someone (the cause says who); one still under way
         # when the navigator shuts down was interrupted; the other ends are the final mode
         from navigator.messages import Mode
@@ -124,12 +123,31 @@ class RunRecorder:
             outcome = "stopped"
         elif state.mode in (Mode.AUTO, Mode.PAUSED, Mode.MANUAL):
             outcome, cause = "interrupted", f"the supervisor shut down during the run ({state.mode.value})"
+        extra = {}
         if self.latencies:
-            figures["latency_median_ms"] = round(float(np.median(self.latencies)), 1)
-            figures["latency_p95_ms"] = round(float(np.percentile(self.latencies, 95)), 1)
-        meta = self.meta(outcome=outcome, cause=cause, rows_done=state.rows_done, **figures)
+            extra["latency_median_ms"] = round(float(np.median(self.latencies)), 1)
+            extra["latency_p95_ms"] = round(float(np.percentile(self.latencies, 95)), 1)
+        meta = self.meta(outcome=outcome, cause=cause, rows_done=state.rows_done, **extra)
         self.store.write_meta(self.id, meta)
         return meta
+
+    def with_figures(self, meta: dict, state) -> dict:
+        """The run's figures added to its summary: seconds for a long field, so never on the
+        navigator's step (``NavigatorLink`` computes them on a thread)."""
+        if self.rec is not None:
+            self.rec.close()  # flushing a long run's recording takes a while too
+            self.rec = None
+        figures = {}
+        try:
+            figures = self.figures(state) if self.field is not None else {}
+        except Exception as exc:  # the figures are a report, never a reason to lose the run
+            figures = {"figures_error": str(exc)}
+        meta = {**meta, **figures}
+        self.store.write_meta(self.id, meta)
+        return meta
+
+    def finish(self, state) -> dict:
+        return self.with_figures(self.end(state), state)
 
     def figures(self, state) -> dict:
         from navigator.evaluate.trial import evaluate_track
@@ -144,9 +162,7 @@ class RunRecorder:
             "rows_total": cov["rows_total"],
             "xte_median_cm": round(100 * float(np.median(xte)), 2) if xte.size else None,
             "heading_median_deg": round(math.degrees(float(np.median(ev.heading))), 2) if xte.size else None,
-            "switches": sum(
-                1 for b0, b1 in zip(self.log["behaviour"], self.log["behaviour"][1:]) if b0 != switching and b1 == switching
-            ),
+            "switches": sum(1 for b0, b1 in zip(self.log["behaviour"], self.log["behaviour"][1:]) if b0 != switching and b1 == switching),
         }
 
 
@@ -171,11 +187,33 @@ class NavigatorLink:
         self.conn, self.session, self.cfg, self.store, self.live, self.stop = conn, session, cfg, store, live_stream, stop
         self.nav = session.navigator
         self.run: RunRecorder | None = None
+        self._send_lock = threading.Lock()  # the step and the figures thread share the channel
+        self.finishing: list[threading.Thread] = []
         self._fps_t, self._fps_n, self.fps = time.monotonic(), 0, 0.0
 
     def _new_run(self) -> RunRecorder:
         sw = self.session.config.navigation.switch
         return RunRecorder(self.store, self.session.field, self.cfg, self.nav.robot, sw.robot_length + sw.clearance, self.live)
+
+    def send(self, msg: dict) -> None:
+        with self._send_lock:
+            self.conn.send(msg)
+
+    def end_run(self, state) -> None:
+        """End the run under way: its outcome at once, its figures on a thread (the step goes on),
+        then the summary to the supervisor."""
+        run, self.run = self.run, None
+        if run is None:
+            return
+        meta = run.end(state)
+
+        def figures() -> None:
+            with contextlib.suppress(OSError, BrokenPipeError, EOFError):
+                self.send(run_msg(run.with_figures(meta, state)))
+
+        t = threading.Thread(target=figures, daemon=True, name="rownav-run-figures")
+        t.start()
+        self.finishing.append(t)
 
     def take_commands(self) -> None:
         from navigator.messages import Mode, Start
@@ -185,7 +223,8 @@ class NavigatorLink:
             msg = self.conn.recv()
             if msg.get("kind") == "shutdown":
                 if self.run is not None and nav.state is not None:
-                    self.run.finish(nav.state)
+                    meta = self.run.end(nav.state)  # the outcome now; the figures if there is time before the kill
+                    self.run.with_figures(meta, nav.state)
                 self.stop.set()
                 return
             if msg.get("kind") != "command":
@@ -194,12 +233,12 @@ class NavigatorLink:
             fresh = isinstance(cmd, Start) and nav.mode not in (Mode.AUTO, Mode.PAUSED, Mode.MANUAL, Mode.ESTOP)
             if fresh:
                 if self.run is not None and nav.state is not None:
-                    self.conn.send(run_msg(self.run.finish(nav.state)))
+                    self.end_run(nav.state)
                 self.run = self._new_run()
             result = nav.submit(cmd)
             if fresh and not result.accepted:
                 self.run = None
-            self.conn.send(result_msg(mid, result))
+            self.send(result_msg(mid, result))
 
     def publish(self, state) -> None:
         from navigator.messages import Mode
@@ -210,13 +249,12 @@ class NavigatorLink:
         if self.run is not None:
             self.run.log_state(state, frame, nav.last_detection, jpeg)
             if state.mode in (Mode.DONE, Mode.FAULT, Mode.IDLE, Mode.ESTOP):
-                self.conn.send(run_msg(self.run.finish(state)))
-                self.run = None
+                self.end_run(state)
         self._fps_n += 1
         now = time.monotonic()
         if now - self._fps_t >= 1.0:
             self.fps, self._fps_t, self._fps_n = self._fps_n / (now - self._fps_t), now, 0
-        self.conn.send(state_msg(state, time.time(), self.fps, str(self.run.path) if self.run is not None else None, jpeg))
+        self.send(state_msg(state, time.time(), self.fps, self.run.id if self.run is not None else None, jpeg))
 
 
 def _live_stream(cfg: NavProcConfig, nav):
@@ -247,7 +285,12 @@ def make_session(cfg: NavProcConfig):
         )
     from navigator.session import sim_session
 
-    return sim_session(cfg.field, cfg.seed, cfg.corner, cfg.camera, cfg.fps, cfg.direction, cfg.rows, always_capture=True)
+    session = sim_session(cfg.field, cfg.seed, cfg.corner, cfg.camera, cfg.fps, cfg.direction, cfg.rows, always_capture=True)
+    if cfg.faults:
+        from navigator.robot.sim.faults import parse_faults, with_faults
+
+        with_faults(session.navigator.robot, parse_faults(cfg.faults))
+    return session
 
 
 async def _serve(conn, cfg: NavProcConfig) -> None:
@@ -260,6 +303,7 @@ async def _serve(conn, cfg: NavProcConfig) -> None:
     _ = nav.detector
     import navigator.evaluate.trial  # noqa: F401
     import navigator.record  # noqa: F401
+
     live = _live_stream(cfg, nav) if cfg.rerun_grpc_port else None
     robot = nav.robot
     k = robot.camera.intrinsics

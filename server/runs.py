@@ -4,11 +4,18 @@
 from __future__ import annotations
 
 import json
+import logging
 import re
 import time
 from pathlib import Path
 
+log = logging.getLogger("rownav.runs")
+
 RUN_ID = re.compile(r"^[0-9A-Za-z][0-9A-Za-z_-]{0,63}$")
+
+
+def recording_url(run_id: str) -> str:
+    return f"/api/recordings/{run_id}"
 
 
 class RunStore:
@@ -49,29 +56,88 @@ class RunStore:
         p = folder / "run.rrd"
         return p if p.is_file() else None
 
+    def read_meta(self, path: Path) -> dict | None:
+        """One run.json, or None (logged) when it is not a UTF-8 JSON object: one bad entry
+        never breaks the list or the start."""
+        try:
+            m = json.loads(path.read_bytes().decode("utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+            log.warning("skipping %s: %s", path, exc)
+            return None
+        if not isinstance(m, dict):
+            log.warning("skipping %s: not a JSON object", path)
+            return None
+        return m
+
     def mark_interrupted(self) -> int:
-        """Runs left "running" by a supervisor that stopped without finishing them."""
+        """Runs left "running" by a supervisor that stopped without finishing them: their
+        outcome says so and their recording is re-finalised."""
         n = 0
         for meta in self.root.glob("*/run.json"):
-            try:
-                m = json.loads(meta.read_text())
-            except (OSError, json.JSONDecodeError):
+            m = self.read_meta(meta)
+            if m is None:
                 continue
             if m.get("outcome") == "running":
-                m["outcome"], m["cause"] = "interrupted", "the supervisor stopped during the run"
-                self.write_meta(meta.parent.name, m)
+                self.end_crashed(meta.parent.name, "interrupted", "the supervisor stopped during the run")
                 n += 1
         return n
+
+    def end_crashed(self, run_id: str, outcome: str, cause: str) -> dict | None:
+        """A run whose navigator died under it: its outcome and cause written now, and its
+        recording (cut off without rerun's footer) re-finalised so that it opens and verifies."""
+        folder = self.folder(run_id)
+        if folder is None or not (folder / "run.json").is_file():
+            return None
+        m = self.read_meta(folder / "run.json") or {"id": run_id}
+        if m.get("outcome") not in (None, "running"):
+            return m  # the navigator finished it after all
+        m.update(outcome=outcome, cause=cause)
+        rrd = folder / "run.rrd"
+        if rrd.is_file():
+            m["recording_repaired"] = repair_recording(rrd)
+        self.write_meta(run_id, m)
+        return m
 
     def list(self) -> list[dict]:
         out = []
         for meta in sorted(self.root.glob("*/run.json"), reverse=True):
-            try:
-                m = json.loads(meta.read_text())
-            except (OSError, json.JSONDecodeError):
+            m = self.read_meta(meta)
+            if m is None or not RUN_ID.match(meta.parent.name):
                 continue
             rrd = meta.parent / "run.rrd"
             m["id"] = meta.parent.name
+            m["rrd"] = recording_url(m["id"]) if rrd.is_file() else None  # an API URL, never a server path
             m["rrd_bytes"] = rrd.stat().st_size if rrd.is_file() else 0
             out.append(m)
         return out
+
+
+def _rerun_cli() -> str | None:
+    import shutil
+    import sys
+
+    beside = Path(sys.executable).parent / "rerun"
+    return str(beside) if beside.is_file() else shutil.which("rerun")
+
+
+def repair_recording(rrd: Path, timeout: float = 120.0) -> bool:
+    """Re-write a recording without its footer (its writer was killed) through ``rerun rrd
+    merge --continue-on-error``; the original is replaced only by a copy that verifies."""
+    import subprocess
+
+    cli = _rerun_cli()
+    if cli is None:
+        log.warning("cannot repair %s: the rerun command is not installed", rrd)
+        return False
+    fixed = rrd.with_name(rrd.name + ".repaired")
+    try:
+        subprocess.run(
+            [cli, "rrd", "merge", str(rrd), "-o", str(fixed), "--continue-on-error"], capture_output=True, timeout=timeout, check=True
+        )
+        subprocess.run([cli, "rrd", "verify", str(fixed)], capture_output=True, timeout=timeout, check=True)
+    except (OSError, subprocess.SubprocessError) as exc:
+        log.warning("could not repair %s: %s", rrd, exc)
+        fixed.unlink(missing_ok=True)
+        return False
+    fixed.replace(rrd)
+    return True

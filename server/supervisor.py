@@ -16,11 +16,14 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from navigator.messages import Command, CommandResult, EStop, Mode, NavigatorState, Start, Teleop
 from navigator.runtime import NavigatorConfig
 from server.channel import command_msg, read_result, read_state
+from server.lease import ManualLease
 from server.navproc import NavProcConfig, navigator_main
+from server.runs import RunStore
 
 
 @dataclass
@@ -69,6 +72,8 @@ class Supervisor:
         self.listeners: list[Callable[[Snapshot], None]] = []
         self.safety = safety  # server.safety.ZeroVelocity for a robot on the wire, else None
         self._last_teleop: float | None = None  # monotonic time of the last teleop forwarded (the dead-man)
+        self.crash_writer: threading.Thread | None = None  # ends the run of a navigator that died
+        self.lease = ManualLease()  # who holds manual control (server/lease.py)
 
     # -- lifecycle -------------------------------------------------------------------------------
     async def start(self) -> None:
@@ -218,6 +223,16 @@ class Supervisor:
             elif now - max(self.snap.received, 0.0) > self.heartbeat_timeout:
                 self._fault(f"navigator not answering for {self.heartbeat_timeout:.1f} s: killed")
 
+    def _end_run(self, store, run_id: str, cause: str) -> None:
+        meta = store.end_crashed(run_id, "fault", cause)
+        if meta is not None and self._loop is not None:
+            self._loop.call_soon_threadsafe(self._run_ended, meta)
+
+    def _run_ended(self, meta: dict) -> None:
+        self.snap.last_run = meta
+        self.snap.runs_ended += 1
+        self._notify()
+
     def _deadman(self) -> None:
         st, t = self.snap.state, self._last_teleop
         timeout = (self.snap.hello or {}).get("teleop_timeout_s", NavigatorConfig().teleop_timeout)  # the navigator's own
@@ -226,9 +241,15 @@ class Supervisor:
             self.zero_velocity("teleop dead-man")
 
     def _fault(self, cause: str) -> None:
-        """The navigator is gone: report it, and show the robot stopped."""
+        """The navigator is gone: report it, show the robot stopped, and end its run now with
+        the real cause (its recording re-finalised on a thread)."""
         self.zero_velocity(cause)
         self.snap.fault = cause
+        run_id, self.snap.recording = self.snap.recording, None
+        if run_id:
+            store = RunStore(Path(self.config.data))
+            self.crash_writer = threading.Thread(target=self._end_run, args=(store, run_id, cause), daemon=True, name="rownav-end-run")
+            self.crash_writer.start()
         st = self.snap.state
         if st is not None:
             self.snap.state = st.model_copy(

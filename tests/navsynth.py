@@ -43,8 +43,13 @@ def detection(
     return Detection(W, H, line, eor, TurnDecision(turn, o_f, 1.0, 1.0), 0.0, None, None)
 
 
+_PICTURE = np.random.default_rng(7).integers(40, 200, (H, W, 3), dtype=np.uint8)  # a picture, not a black frame
+
+
 def frame(index: int = 0, t: float = 0.0) -> CameraFrame:
-    return CameraFrame(index, t, np.zeros((H, W, 3), np.uint8), np.full((H, W), 2.0, np.float32), K)
+    """A frame the navigator accepts as a picture (its sensor checks refuse black ones); what is
+    in it is the scripted detector's business."""
+    return CameraFrame(index, t, _PICTURE, np.full((H, W), 2.0, np.float32), K)
 
 
 class NoSimilarity:

@@ -49,6 +49,7 @@ class Server:
     ) -> None:
         self.port = free_port()
         self.token = token
+        self.data = data
         self.url = f"http://127.0.0.1:{self.port}"
         args = [sys.executable, "-m", "navigator.cli", "serve", "--field", field, "--port", str(self.port)]
         args += ["--token", token, "--data", str(data)]

@@ -33,7 +33,9 @@ def srv(tmp_path_factory):
 def page(srv):
     with playwright_api.sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"])
-        ctx = browser.new_context(viewport={"width": 1400, "height": 1000})
+        # the page's CSP forbids eval, which Playwright's wait_for_function uses: bypassed here only
+        # (the CSP header is checked in test_server_security; markup is kept out by textContent)
+        ctx = browser.new_context(viewport={"width": 1400, "height": 1000}, bypass_csp=True)
         pg = ctx.new_page()
         pg.goto(srv.url + "/")
         yield pg
@@ -61,6 +63,43 @@ def test_page_loads_with_camera_and_map(page, srv):
     # the field map drew the rows
     page.wait_for_function("document.getElementById('map').getContext('2d').getImageData(0,0,560,360).data.some(v => v > 0)")
     assert srv.token not in page.content()
+
+
+def test_a_robot_on_the_wire_shows_a_lamp_per_topic(page, srv):
+    """The simulated robot has no topics: no sensor lamps. A state with ``sensors`` (a ROS 2
+    robot) gets one lamp each, lit by its ``ok``, with its rate and age in the title; the topic
+    name is text, never markup."""
+    page.wait_for_function("window.rownav && window.rownav.state.last && window.rownav.state.last.cmd", timeout=15000)
+    assert page.locator("#sensor-lamps").is_hidden()
+    assert text(page, "#robot-kind").lower() == "sim" and page.locator("#cmd-latency-wrap").is_hidden()
+    lamps = page.evaluate(
+        """(() => { rownav.update({...rownav.state.last, robot: 'ros2', latency_ms: 41.6, sensors: [
+             {name: 'color', topic: '/camera/color/image_raw', rate_hz: 10.02, age_s: 0.04, ok: true},
+             {name: 'odom', topic: '/odom<img src=x>', rate_hz: 0, age_s: null, ok: false}]});
+           const box = document.getElementById('sensor-lamps');
+           return [box.hidden, [...box.children].map(e => [e.textContent, e.classList.contains('on'), e.title]),
+                   document.getElementById('robot-kind').textContent, document.getElementById('cmd-latency').textContent,
+                   box.querySelectorAll('img').length]; })()"""
+    )
+    assert lamps[0] is False
+    assert lamps[1] == [
+        ["rgb", True, "/camera/color/image_raw: 10.0 Hz, last 40 ms ago"],
+        ["odom", False, "/odom<img src=x>: 0.0 Hz, nothing received"],
+    ]
+    assert lamps[2:] == ["ros2", "42", 0]
+
+
+def test_what_the_server_echoes_is_text_never_markup(page, srv):
+    """Stored XSS (issue 20): an operator name with markup, echoed in the last run's cause, is
+    shown as text; no element is made of it and no script runs."""
+    evil = '<img src=x onerror="window.__xss=1">'
+    assert srv.post("/api/start", operator=evil).json()["accepted"]
+    wait_for(lambda: srv.state()["mode"] == "auto", timeout=10)
+    assert srv.post("/api/stop", operator=evil).json()["accepted"]
+    page.wait_for_function("document.getElementById('figures').textContent.includes('onerror')", timeout=15000)
+    assert page.evaluate("document.querySelectorAll('#figures img, #recordings img').length") == 0
+    assert page.evaluate("window.__xss === undefined")
+    assert evil in page.locator("#figures").inner_text()
 
 
 def test_viser_and_rerun_views_are_linked_and_served(page, srv):

@@ -13,7 +13,7 @@ LAYERS = [  # lowest first; a module may import its own layer and those below
     r"geometry|messages|events|paths|clock",
     r"robot|perception|control|estimation|evaluate\.metrics|evaluate\.labels|evaluate\.report",
     r"behaviour",
-    r"runtime|modes|reporting|presentation|record",
+    r"runtime|modes|reporting|presentation|record|sensor_guard",
     r"session|evaluate|replay",
     r"trial",
 ]

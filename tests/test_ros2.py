@@ -288,3 +288,39 @@ def test_the_supervisor_sends_zero_when_its_own_dead_man_fires():
     assert safety.stops == ["teleop dead-man"]
     sup._deadman()
     assert safety.stops == ["teleop dead-man"]  # once per silence
+
+
+def test_the_simulated_robot_obeys_cmd_vel_and_its_watchdog_stops_it():
+    """`rownav sim robot --ros2` as a base: it drives as commanded and stops by itself when
+    commands stop for its watchdog time."""
+    import threading
+
+    from navigator.robot.ros2.sim_node import SimRobotNode
+    from navigator.robot.sim.field import load_field_config
+    from navigator.robot.sim.render import default_intrinsics
+    from navigator.robot.sim.world import SimWorld
+
+    domain = own_domain() + 2
+    world = SimWorld.create(load_field_config("tiny"), 0, intrinsics=default_intrinsics(160, 120))
+    node = SimRobotNode(world, load_profile("sim-ros2"), domain, fps=5, watchdog_s=0.5)
+    dp = dds.participant(domain)
+    cmd = dds.Writer(dp, "/cmd_vel", msgs.Twist, "reliable", 10)
+    odom = dds.LatestReader(dp, "/odom", msgs.Odometry)
+    stop = threading.Event()
+    th = threading.Thread(target=node.run, args=(stop,), daemon=True)
+    th.start()
+    try:
+        time.sleep(1.0)
+        assert odom.latest is not None and odom.rate() > 20
+        t_end = time.monotonic() + 1.5
+        while time.monotonic() < t_end:
+            cmd.write(msgs.Twist(msgs.Vector3(0.4), msgs.Vector3(z=0.0)))
+            time.sleep(0.05)
+        assert world.robot.linear > 0.3  # obeying (accelerated at the base's own limit)
+        time.sleep(0.5 + 0.6)  # watchdog, then the deceleration from 0.4 m/s at 0.8 m/s²
+        assert world.robot.command == VelocityCommand.stop() and world.robot.linear < 0.05
+        assert node.frames >= 5
+    finally:
+        stop.set()
+        th.join(timeout=5)
+        _ALIVE.append((node, cmd, odom))

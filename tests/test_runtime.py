@@ -233,7 +233,8 @@ def test_bad_frames_and_perception_errors_do_not_crash():
     assert s.mode is Mode.AUTO and "perception error" in s.event
     bot.fail_capture = True
     s = steps(nav, bot, 2)
-    assert "camera error" in s.event
+    texts = [e.text for _, e in nav.events]
+    assert "camera error: camera unplugged" in texts and s.sensor_fault == "camera: no frames" and s.mode is Mode.AUTO
 
 
 def test_a_warning_stays_in_the_state_until_the_next_start():

@@ -65,7 +65,8 @@ def test_start_moves_the_robot_and_pause_resume(srv):
     r = srv.post("/api/start")
     assert r.status_code == 200 and r.json()["accepted"], r.text
     wait_for(lambda: srv.state()["pose_true"]["x"] > x0 + 0.1, timeout=10)
-    assert srv.state()["recording"].endswith("run.rrd")
+    run_id = srv.state()["recording"]  # the run's id, never a path on the server
+    assert "/" not in run_id and srv.client.get(f"/api/recordings/{run_id}").status_code in (200, 404)
     # the driven track: the robot's true positions, along the first row (+x), 2 cm or more apart
     pts = wait_for(lambda: (p := srv.client.get("/api/track").json()["points"]) and len(p) >= 3 and p)
     assert pts[-1][0] > pts[0][0] and all(abs(b[0] - a[0]) + abs(b[1] - a[1]) > 0.02 for a, b in zip(pts, pts[1:]))
@@ -76,19 +77,26 @@ def test_start_moves_the_robot_and_pause_resume(srv):
 
 
 def test_takeover_teleop_deadman_and_one_operator(srv):
-    assert srv.post("/api/takeover", operator="alice").status_code == 200
+    r = srv.post("/api/takeover", operator="alice")
+    assert r.status_code == 200
+    lease = r.json()["lease"]
+    alice = {**srv.auth("alice"), "X-Lease": lease}
     other = srv.post("/api/takeover", operator="bob")
     assert other.status_code == 409 and "held by alice" in other.json()["message"]
     assert srv.post("/api/teleop", json={"v": 0.1, "w": 0.0}, operator="bob").status_code == 409
-    assert srv.post("/api/teleop", json={"v": 0.2, "w": 0.1}, operator="alice").status_code == 200
+    # the name is not the key: bob calling himself alice gets nothing without the lease
+    assert srv.post("/api/teleop", json={"v": 0.1, "w": 0.0}, operator="alice").status_code == 409
+    assert srv.post("/api/release", operator="alice").status_code == 409
+    assert srv.post("/api/teleop", json={"v": 0.2, "w": 0.1}, headers=alice).status_code == 200
     s = wait_for(lambda: (st := srv.state())["cmd"]["v"] == 0.2 and st, timeout=2)
     assert s["mode"] == "manual" and s["manual_by"] == "alice"
     # hold-to-drive: no teleop for 0.3 s -> zero velocity
     t0 = time.monotonic()
     wait_for(lambda: srv.state()["cmd"]["v"] == 0.0, timeout=2, interval=0.02)
     assert time.monotonic() - t0 < 1.0
-    r = srv.post("/api/release", operator="alice")
+    r = srv.post("/api/release", headers=alice)
     assert r.status_code == 200 and r.json()["mode"] == "auto"
+    assert srv.post("/api/teleop", json={"v": 0.1, "w": 0.0}, headers=alice).status_code == 409  # the lease ended
 
 
 def test_estop_latches_until_reset(srv):

@@ -38,17 +38,33 @@ function toast(text, error = false) {
   toastTimer = setTimeout(() => { t.hidden = true; }, 2500);
 }
 
+// manual control is a lease the server issues on takeover; teleop and release present it
+function lease() { return sessionStorage.getItem("rownav-lease") || ""; }
+function setLease(id, seq = 0) {
+  if (id) { sessionStorage.setItem("rownav-lease", id); sessionStorage.setItem("rownav-lease-seq", String(seq)); }
+  else { sessionStorage.removeItem("rownav-lease"); sessionStorage.removeItem("rownav-lease-seq"); }
+}
+function leaseSeq() { return Number(sessionStorage.getItem("rownav-lease-seq") || 0); }
+
 async function api(path, body = null, quiet = false) {
   if (!token()) { toast("enter the control token first", true); return null; }
   try {
+    const headers = { "Authorization": `Bearer ${token()}`, "X-Operator": encodeURIComponent(operator), "Content-Type": "application/json" };
+    if (lease()) headers["X-Lease"] = lease();
     const r = await fetch(path, {
       method: "POST",
-      headers: { "Authorization": `Bearer ${token()}`, "X-Operator": operator, "Content-Type": "application/json" },
+      headers,
       body: body ? JSON.stringify(body) : null,
     });
     const data = await r.json().catch(() => ({}));
     if (r.status === 401) { sessionStorage.removeItem("rownav-token"); showTokenState(); toast("wrong token", true); return null; }
-    if (!r.ok) { if (!quiet) toast(data.message || data.detail || `refused (${r.status})`, true); return null; }
+    if (!r.ok) {
+      if (path === "/api/teleop" && r.status === 409) setLease(null);  // the lease is gone (stop, e-stop, fault)
+      if (!quiet) toast(data.message || data.detail || `refused (${r.status})`, true);
+      return null;
+    }
+    if (path === "/api/takeover") setLease(data.lease, data.lease_seq);
+    if (path === "/api/release") setLease(null);
     if (!quiet && data.message && data.message !== "teleop") toast(data.message);
     return data;
   } catch (err) {
@@ -79,7 +95,7 @@ function setTeleop(v, w) {
 async function beginTeleop() {
   if (state.teleopTimer) return;
   const mode = state.last && state.last.mode;
-  if (mode !== "manual" || state.last.manual_by !== operator) {
+  if (mode !== "manual" || !lease()) {
     const r = await api("/api/takeover");
     if (!r) return;
   }
@@ -132,9 +148,26 @@ $("camera").addEventListener("error", () => setTimeout(() => { $("camera").src =
 // ---- live state -----------------------------------------------------------------------------
 function connect() {
   const ws = new WebSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws/state`);
-  ws.onmessage = (m) => update(JSON.parse(m.data));
+  ws.onmessage = (m) => { const s = JSON.parse(m.data); noteArrival(s); update(s); };
   ws.onclose = () => { $("event").textContent = "connection lost: reconnecting…"; setTimeout(connect, 1000); };
 }
+
+// the age of the state drawn: the navigator-to-server part (latency_s) plus the server-to-page
+// part, measured against the fastest transit seen so far (so the two clocks need not agree)
+let clockOffset = Infinity;
+function noteArrival(s) {
+  if (s.server_time == null) return;
+  const gap = Date.now() / 1000 - s.server_time;
+  clockOffset = Math.min(clockOffset, gap);
+  s.age_s = Math.max(0, gap - clockOffset) + (s.latency_s || 0);
+}
+setInterval(() => {  // a state that stops coming ages on screen
+  const s = state.last;
+  if (!s || s.server_time == null || !isFinite(clockOffset)) return;
+  const age = Math.max(0, Date.now() / 1000 - s.server_time - clockOffset) + (s.latency_s || 0);
+  $("state-age").textContent = fmt(1000 * age, 0);
+  $("state-age-wrap").classList.toggle("stale", age > 1.0);
+}, 250);
 
 function fmt(v, nd = 2) { return v === null || v === undefined ? "–" : Number(v).toFixed(nd); }
 
@@ -154,6 +187,9 @@ function update(s) {
   for (const [k, on] of Object.entries(s.lamps || {})) { const el = $(`lamp-${k}`); if (el) el.classList.toggle("on", !!on); }
   $("fps").textContent = fmt(s.fps, 1);
   sensorLamps(s);
+  const fault = s.sensor_fault || "";
+  $("lamp-camera").title = fault.startsWith("camera") || fault.startsWith("depth") ? fault : "camera";
+  $("lamp-odometry").title = fault.startsWith("odometry") ? fault : "odometry";
   $("robot-kind").textContent = s.robot || "sim";
   $("cmd-latency-wrap").hidden = s.latency_ms == null;
   $("cmd-latency").textContent = fmt(s.latency_ms, 0);
@@ -165,7 +201,8 @@ function update(s) {
   $("spacing").textContent = p.row_spacing_m != null ? `${fmt(p.row_spacing_m, 2)} m` : "–";
   $("latency").textContent = s.latency_s != null ? fmt(1000 * s.latency_s, 0) : "–";
   $("estop-banner").hidden = mode !== "estop";
-  const manualMine = mode === "manual" && s.manual_by === operator;
+  if (mode !== "manual" && lease() && s.seq > leaseSeq()) setLease(null);  // a state after the takeover: manual ended
+  const manualMine = mode === "manual" && !!lease();
   $("btn-start").disabled = ["auto", "paused", "manual", "estop"].includes(mode);
   $("btn-pause").disabled = mode !== "auto";
   $("btn-resume").disabled = mode !== "paused";
@@ -342,14 +379,22 @@ function figures(run) {
     ["rows", run.rows_traversed != null ? `${run.rows_traversed}/${run.rows_total}` : "–"], ["switches", run.switches ?? "–"],
     ["cross-track", run.xte_median_cm != null ? `${run.xte_median_cm} cm` : "–"], ["heading", run.heading_median_deg != null ? `${run.heading_median_deg}°` : "–"],
     ["duration", `${Math.round(run.duration_s)} s`]];
-  $("figures").innerHTML = `<h3>Last run</h3><dl>${rows.map(([k, v]) => `<dt>${k}</dt><dd>${v}</dd>`).join("")}</dl>`;
+  // built as nodes with textContent: what the server echoes (a cause with an operator's name) is text, never markup
+  const box = $("figures"), h = document.createElement("h3"), dl = document.createElement("dl");
+  h.textContent = "Last run";
+  for (const [k, v] of rows) {
+    const dt = document.createElement("dt"), dd = document.createElement("dd");
+    dt.textContent = k; dd.textContent = String(v);
+    dl.append(dt, dd);
+  }
+  box.replaceChildren(h, dl);
 }
 
 async function recordings() {
   try {
     const list = await (await fetch("/api/recordings")).json();
     const tb = $("recordings").querySelector("tbody");
-    tb.innerHTML = "";
+    tb.replaceChildren();
     for (const r of list.slice(0, 30)) {
       const tr = document.createElement("tr");
       const size = r.rrd_bytes ? `${(r.rrd_bytes / 1e6).toFixed(1)} MB` : "–";

@@ -19,6 +19,15 @@ def cmd_serve(args: argparse.Namespace) -> int:
     except FieldConfigError as exc:
         raise UsageError(str(exc)) from exc
     check_robot_options(args)
+    if args.fault is not None:
+        if args.robot != "sim":
+            raise UsageError("--fault injects sensor faults into the simulated robot (--robot sim)")
+        from navigator.robot.sim.faults import FaultSpecError, parse_faults
+
+        try:
+            parse_faults(args.fault)
+        except FaultSpecError as exc:
+            raise UsageError(str(exc)) from exc
     for name in ("port", "viser_port", "rerun_port", "rerun_grpc_port"):
         v = getattr(args, name)
         if v is not None and not (1 <= v <= 65535):
@@ -83,6 +92,13 @@ def add_parser(sub) -> None:
         "--robot", default="sim", choices=["sim", "ros2"], help="robot to drive: the simulator in-process, or a ROS 2 robot over DDS"
     )
     add_robot_options(sv)
+    sv.add_argument(
+        "--fault",
+        metavar="SPEC",
+        default=None,
+        help="inject sensor faults into the simulated robot: KIND@START+DURATION,... seconds after Start; kinds: no-frames, "
+        "black, saturated, wrong-size, depth-nan, depth-zero, odom-frozen (e.g. black@20+2)",
+    )
     add_field_options(sv, "field seed")
     add_coverage_options(sv)
     sv.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)")

@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Depends, HTTPException
+from fastapi import APIRouter, Depends
 from fastapi.responses import JSONResponse
-from pydantic import ConfigDict
+from pydantic import ConfigDict, Field
 
 from navigator.messages import EStop, EStopReset, Motion, Pause, Release, Resume, Start, Stop, Takeover, Teleop
 from server import deps
+from server.schemas import COMMAND_RESPONSES
 from server.supervisor import Supervisor
 
-router = APIRouter(dependencies=[Depends(deps.authorised)])
+router = APIRouter(dependencies=[Depends(deps.authorised)], responses=COMMAND_RESPONSES)
 SIMPLE = {
     "start": Start,
     "stop": Stop,
@@ -18,19 +19,66 @@ SIMPLE = {
     "resume": Resume,
     "estop": EStop,
     "estop/reset": EStopReset,
-    "takeover": Takeover,
-    "release": Release,
 }
 
 
+TELEOP_V, TELEOP_W = deps.ServeSettings.max_linear, deps.ServeSettings.max_angular  # the supervisor's teleop limits
+
+
 class TeleopBody(Motion):
-    """POST /api/teleop: {v, w}; nothing else."""
+    """POST /api/teleop: {v, w} as JSON numbers within the teleop limits (in the schema, so that it
+    says what is accepted); nothing else (``true`` or ``"0.2"`` is refused, never coerced)."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
+    v: float = Field(ge=-TELEOP_V, le=TELEOP_V)  # m/s
+    w: float = Field(ge=-TELEOP_W, le=TELEOP_W)  # rad/s
 
 
-async def run_command(sup: Supervisor, cmd) -> JSONResponse:
+async def run_command(sup: Supervisor, cmd, **extra) -> JSONResponse:
     res = await sup.command(cmd)
+    return JSONResponse({**res.model_dump(mode="json"), **extra}, status_code=200 if res.accepted else 409)
+
+
+def _refused(sup: Supervisor, message: str) -> JSONResponse:
+    mode = sup.snap.state.mode.value if sup.snap.state is not None else "idle"
+    return JSONResponse({"accepted": False, "mode": mode, "message": message}, status_code=409)
+
+
+def _lease_of(sup: Supervisor):
+    """The lease, while the navigator is in manual mode (a stop, e-stop or fault ends it)."""
+    from navigator.messages import Mode
+
+    st, lease = sup.snap.state, sup.lease.current
+    if lease is not None and (not sup.alive or (sup.snap.seq > lease.issued_seq and (st is None or st.mode is not Mode.MANUAL))):
+        sup.lease.clear()  # a state after the takeover says manual mode ended (stop, e-stop, fault)
+    return sup.lease.current
+
+
+@router.post("/api/takeover")
+async def takeover(op: deps.OperatorDep, lease: deps.LeaseDep, sup: deps.SupervisorDep) -> JSONResponse:
+    """Manual control for the caller: the answer's ``lease`` must come with its teleop and release."""
+    held = _lease_of(sup)
+    if held is not None:
+        if sup.lease.held_by(lease):
+            return JSONResponse(
+                {"accepted": True, "mode": "manual", "message": f"{held.holder} already has manual control", "lease": held.id}
+            )
+        return _refused(sup, f"manual control is held by {held.holder}")
+    res = await sup.command(Takeover(source=op))
+    if not res.accepted:
+        return JSONResponse(res.model_dump(mode="json"), status_code=409)
+    issued = sup.lease.issue(op, sup.snap.seq)
+    return JSONResponse({**res.model_dump(mode="json"), "lease": issued.id, "lease_seq": issued.issued_seq})
+
+
+@router.post("/api/release")
+async def release(op: deps.OperatorDep, lease: deps.LeaseDep, sup: deps.SupervisorDep) -> JSONResponse:
+    held = _lease_of(sup)
+    if held is not None and not sup.lease.held_by(lease):
+        return _refused(sup, f"manual control is held by {held.holder}: only its holder releases it")
+    res = await sup.command(Release(source=held.holder if held is not None else op))
+    if res.accepted:
+        sup.lease.clear()
     return JSONResponse(res.model_dump(mode="json"), status_code=200 if res.accepted else 409)
 
 
@@ -49,12 +97,13 @@ for _path, _type in SIMPLE.items():
 async def teleop(
     body: TeleopBody,
     op: deps.OperatorDep,
+    lease: deps.LeaseDep,
     sup: deps.SupervisorDep,
     settings: deps.SettingsDep,
 ) -> JSONResponse:
-    if abs(body.v) > settings.max_linear or abs(body.w) > settings.max_angular:
-        raise HTTPException(
-            status_code=422,
-            detail=f"teleop beyond the robot's limits (|v| <= {settings.max_linear} m/s, |w| <= {settings.max_angular} rad/s)",
-        )
-    return await run_command(sup, Teleop(v=body.v, w=body.w, source=op))
+    held = _lease_of(sup)
+    if held is None:
+        return _refused(sup, "teleop ignored: not in manual mode (take over first)")
+    if not sup.lease.held_by(lease):
+        return _refused(sup, f"teleop ignored: manual control is held by {held.holder}")
+    return await run_command(sup, Teleop(v=body.v, w=body.w, source=held.holder))

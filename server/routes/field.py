@@ -11,6 +11,7 @@ from navigator.presentation import palette
 from navigator.robot.robot import HEXMAN
 from navigator.runtime import NavigatorConfig
 from server import deps
+from server.schemas import ErrorDetail
 
 router = APIRouter()
 
@@ -45,7 +46,13 @@ async def get_config(
     }
 
 
-@router.get("/api/field")
+@router.get(
+    "/api/field",
+    responses={
+        404: {"model": ErrorDetail, "description": "no field map (a real field)"},
+        503: {"model": ErrorDetail, "description": "navigator starting"},
+    },
+)
 async def get_field(sup: deps.SupervisorDep) -> dict:
     hello = sup.snap.hello
     if hello is None:

@@ -6,6 +6,7 @@ from fastapi import APIRouter, HTTPException
 from fastapi.responses import FileResponse
 
 from server import deps
+from server.schemas import ErrorDetail
 
 router = APIRouter()
 
@@ -15,7 +16,14 @@ async def recordings(store: deps.StoreDep) -> list[dict]:
     return store.list()
 
 
-@router.get("/api/recordings/{run_id}")
+@router.get(
+    "/api/recordings/{run_id}",
+    response_class=FileResponse,
+    responses={
+        200: {"content": {"application/octet-stream": {}}, "description": "the run's rerun recording (.rrd)"},
+        404: {"model": ErrorDetail, "description": "no such recording"},
+    },
+)
 async def recording(run_id: str, store: deps.StoreDep):
     path = store.recording(run_id)
     if path is None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import time
 
 from fastapi import APIRouter, HTTPException, Request, WebSocket, WebSocketDisconnect
@@ -10,6 +11,7 @@ from fastapi.responses import Response, StreamingResponse
 
 from navigator.messages import PerceptionMsg
 from server import deps
+from server.schemas import ErrorDetail
 from server.supervisor import Supervisor
 
 router = APIRouter()
@@ -40,6 +42,7 @@ def idle_state(fault: str | None) -> dict:
         "robot": "sim",
         "sensors": None,
         "latency_ms": None,
+        "sensor_fault": None,
     }
 
 
@@ -52,6 +55,7 @@ def state_json(sup: Supervisor, settings: deps.ServeSettings) -> dict:
     alive = sup.alive
     age = now - snap.received if snap.received else None
     sensors = {x.name: x.ok for x in s.sensors} if s is not None and s.sensors else None
+    fault = (s.sensor_fault or "") if s is not None else ""
     d.update(
         {
             "navigator_pid": sup.pid if alive else None,
@@ -62,8 +66,14 @@ def state_json(sup: Supervisor, settings: deps.ServeSettings) -> dict:
             "heartbeat_age_s": round(age, 3) if age is not None else None,
             "sent": snap.sent,
             "lamps": {
-                "camera": bool(alive and s is not None and s.frame is not None and (sensors is None or sensors.get("color"))),
-                "odometry": bool(alive and s is not None and (sensors is None or sensors.get("odom"))),
+                "camera": bool(
+                    alive
+                    and s is not None
+                    and s.frame is not None
+                    and (sensors is None or sensors.get("color"))
+                    and not fault.startswith(("camera", "depth"))
+                ),
+                "odometry": bool(alive and s is not None and (sensors is None or sensors.get("odom")) and not fault.startswith("odometry")),
                 "heartbeat": bool(alive and age is not None and age < settings.heartbeat_timeout),
                 "frame_rate": bool(alive and snap.fps >= 0.8 * settings.fps),
             },
@@ -84,26 +94,75 @@ async def get_state(sup: deps.SupervisorDep, settings: deps.SettingsDep) -> dict
     return state_json(sup, settings)
 
 
+SEND_TIMEOUT_S = 5.0  # a client that takes no state for this long is closed
+PONG_TIMEOUT_S = 10.0  # nor answers the ping sent after its last state
+SOCKET_BUFFER = 32 * 1024  # bytes the kernel may hold for one client
+
+
+def _ws_protocol(ws: WebSocket):
+    """uvicorn's websockets protocol behind this connection (its ping and transport), found among
+    the server's connections by the client's address; None where the server is not ours."""
+    state = getattr(ws.app.state, "server_state", None)
+    if state is None:
+        return None
+    client = ws.scope.get("client")
+    for proto in list(getattr(state, "connections", ())):
+        scope = getattr(proto, "scope", None)
+        if isinstance(scope, dict) and scope.get("client") == client and hasattr(proto, "ping") and getattr(proto, "transport", None):
+            return proto
+    return None
+
+
 @router.websocket("/ws/state")
 async def ws_state(ws: WebSocket) -> None:
+    """The newest state, at most 10 Hz, to each client at the pace it reads: after each state a
+    ping goes out, and until its pong is back newer states replace each other instead of piling
+    up in buffers (a slow client gets fewer, fresh states, never a backlog); a client that
+    stops reading is closed. Each message carries ``server_time`` for the age the page shows."""
+    import socket
+
     sup, settings = ws.app.state.supervisor, ws.app.state.settings
     await ws.accept()
-    seq = -1
+    proto = _ws_protocol(ws)
+    if proto is not None:
+        sock = proto.transport.get_extra_info("socket")
+        if sock is not None:
+            with contextlib.suppress(OSError):
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, SOCKET_BUFFER)
+    seq, pong, ping_t = -1, None, 0.0
+    closing = ws.app.state.closing
     try:
-        while True:
+        while not closing.is_set():
             seq = await sup.wait_change(seq, timeout=0.1)  # at least 10 Hz, newest state only
-            await ws.send_json(state_json(sup, settings))
+            if pong is not None and not pong.done():
+                if time.monotonic() - ping_t > PONG_TIMEOUT_S:
+                    await ws.close(code=1008, reason="not reading: closed")
+                    return
+                continue  # the last state is not taken yet: this one is dropped, the newest goes next
+            msg = state_json(sup, settings)
+            msg["server_time"] = time.time()
+            await asyncio.wait_for(ws.send_json(msg), SEND_TIMEOUT_S)
+            if proto is not None:
+                pong, ping_t = await proto.ping(), time.monotonic()
+    except asyncio.TimeoutError:
+        with contextlib.suppress(Exception):
+            await ws.close(code=1008, reason="not reading: closed")
     except (WebSocketDisconnect, RuntimeError, ConnectionError):
         return
+    except Exception as exc:  # noqa: BLE001  websockets' own ConnectionClosed and the like: the client is gone
+        if type(exc).__name__.startswith("ConnectionClosed"):
+            return
+        raise
 
 
-@router.get("/stream/camera.mjpg")
+@router.get("/stream/camera.mjpg", include_in_schema=False)  # an endless multipart stream: not an API operation
 async def camera_stream(request: Request, sup: deps.SupervisorDep) -> StreamingResponse:
     boundary = "rownavframe"
 
     async def frames():
         last = -1
-        while True:
+        closing = request.app.state.closing
+        while not closing.is_set():
             if await request.is_disconnected():
                 return
             snap = sup.snap
@@ -117,7 +176,14 @@ async def camera_stream(request: Request, sup: deps.SupervisorDep) -> StreamingR
     return StreamingResponse(frames(), media_type=f"multipart/x-mixed-replace; boundary={boundary}")
 
 
-@router.get("/stream/camera.jpg")
+@router.get(
+    "/stream/camera.jpg",
+    response_class=Response,
+    responses={
+        200: {"content": {"image/jpeg": {}}, "description": "the newest annotated frame"},
+        503: {"model": ErrorDetail, "description": "no frame yet"},
+    },
+)
 async def camera_jpg(sup: deps.SupervisorDep) -> Response:
     if sup.snap.jpeg is None:
         raise HTTPException(status_code=503, detail="no frame yet")

@@ -1,0 +1,81 @@
+"""What the navigator will not steer on: frames that are black, saturated, flat or of the
+wrong size, depth with no returns, odometry that stopped changing while the robot is driven,
+and a camera with no frames. Pure checks, and the watch that turns a problem lasting
+``pause_after`` seconds into a pause the operator resumes from."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from navigator.robot.protocols import CameraFrame, OdometryReading, VelocityCommand
+
+
+def frame_problem(frame: CameraFrame) -> str | None:
+    """Why a colour frame is not a picture of the field, or None."""
+    rgb, k = frame.rgb, frame.intrinsics
+    if rgb.ndim != 3 or rgb.shape[2] != 3:
+        return "camera: not a colour image"
+    h, w = rgb.shape[:2]
+    if (w, h) != (k.width, k.height):
+        return f"camera: frames of the wrong size ({w}x{h}, the camera's is {k.width}x{k.height})"
+    sample = rgb[::8, ::8].astype(np.float32)
+    mean, spread = float(sample.mean()), float(sample.std())
+    if mean < 10 and spread < 6:
+        return "camera: black frames"
+    if mean > 245 and spread < 6:
+        return "camera: saturated frames"
+    if spread < 2:
+        return "camera: flat frames (no picture)"
+    return None
+
+
+def depth_problem(frame: CameraFrame) -> str | None:
+    d = frame.depth
+    if d is None:
+        return None
+    sample = d[::8, ::8]
+    if float(np.mean(np.isfinite(sample) & (sample > 0))) < 0.01:
+        return "depth: no returns (all NaN or zero)"
+    return None
+
+
+@dataclass
+class SensorWatch:
+    """Tracks the current sensor problem and since when. The navigator does not steer on a bad
+    frame, halves its speed while a problem lasts, and pauses once it has lasted ``pause_after``."""
+
+    pause_after: float = 0.5  # s of robot time
+    frozen_after: float = 0.5  # s of unchanged odometry while driven
+    problem: str | None = None
+    since: float | None = None
+    _odom_key: tuple | None = None
+    _odom_since: float | None = None
+
+    def odometry_problem(self, now: float, reading: OdometryReading, commanded: VelocityCommand) -> str | None:
+        key = (reading.stamp, reading.pose.x, reading.pose.y, reading.pose.yaw)
+        if key != self._odom_key or abs(commanded.linear) < 0.05:
+            self._odom_key, self._odom_since = key, now
+            return None
+        if self._odom_since is not None and now - self._odom_since >= self.frozen_after:
+            return "odometry: frozen (no change while driving)"
+        return None
+
+    def update(self, now: float, problem: str | None) -> bool:
+        """Note this step's problem; True when it has lasted long enough to pause."""
+        if problem is None:
+            self.problem, self.since = None, None
+            return False
+        if problem != self.problem or self.since is None:
+            self.problem, self.since = problem, now
+        return now - self.since >= self.pause_after - 1e-9
+
+    def reset(self) -> None:
+        self.problem, self.since = None, None
+        self._odom_key = self._odom_since = None
+
+
+def slowed(cmd: VelocityCommand, factor: float = 0.5) -> VelocityCommand:
+    return VelocityCommand(cmd.linear * factor, cmd.angular * factor) if math.isfinite(cmd.linear) else VelocityCommand.stop()
