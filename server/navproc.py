@@ -51,6 +51,7 @@ class NavProcConfig:
     faults: str | None = None  # sensor faults injected into the simulated robot (navigator/robot/sim/faults.py)
 
 
+LIVE_MEMORY_LIMIT = "64MiB"  # what the live rerun server keeps for late viewers (rerun's default, 1 GiB, grew the navigator ~12 MB/min)
 META_EVERY_S = 5.0  # how often a run under way rewrites its run.json (duration, rows done)
 
 
@@ -265,7 +266,8 @@ def _live_stream(cfg: NavProcConfig, nav):
         from navigator.record import blueprint
 
         stream = rr.RecordingStream("rownav", recording_id="live")
-        stream.set_sinks(rr.GrpcServerSink(bind_ip=cfg.rerun_host, port=cfg.rerun_grpc_port), default_blueprint=blueprint())
+        sink = rr.GrpcServerSink(bind_ip=cfg.rerun_host, port=cfg.rerun_grpc_port, server_memory_limit=LIVE_MEMORY_LIMIT)
+        stream.set_sinks(sink, default_blueprint=blueprint())
         return stream
     except Exception as exc:  # noqa: BLE001
         nav.note(f"live rerun stream unavailable: {exc}")
