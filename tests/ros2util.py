@@ -3,9 +3,7 @@ on the velocity topic, and the simulated robot as a separate process."""
 
 from __future__ import annotations
 
-import contextlib
 import os
-import signal
 import subprocess
 import sys
 import threading
@@ -67,10 +65,6 @@ class SimRobotProcess:
         )
 
     def close(self) -> None:
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(self.proc.pid, signal.SIGTERM)
-        try:
-            self.proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            os.killpg(self.proc.pid, signal.SIGKILL)
-            self.proc.wait(timeout=5)
+        from tests.serverutil import stop_group
+
+        stop_group(self.proc)
