@@ -140,8 +140,9 @@ def test_a_silent_camera_stops_the_robot_and_names_the_topic(tmp_path):
         t_off = time.monotonic()
         node.camera_on.clear()
         wait_for(lambda: srv.state()["mode"] == "fault", timeout=5)
-        st = srv.state()
-        assert st["cause"] == "camera /camera/color/image_raw silent for 0.5 s"
+        # the run says why it ended (written at the fault itself, before anything else can happen)
+        cause = "camera /camera/color/image_raw silent for 0.5 s"
+        wait_for(lambda: any(r.get("cause") == cause for r in srv.client.get("/api/recordings").json()), timeout=10)
         time.sleep(0.5)
         zeros = [t for t, v, w in log.since(t_off) if v == 0 and w == 0]
         assert zeros and zeros[0] - t_off <= 0.5 + 0.5  # within 0.5 s of the 0.5 s timeout
