@@ -9,6 +9,7 @@ as JPEG (the mask as PNG) to keep a field's recording to a few tens of MB.
 
 from __future__ import annotations
 
+import logging
 import math
 from pathlib import Path
 
@@ -17,6 +18,42 @@ import numpy as np
 
 from navigator.presentation import MODE_COLOURS, STATE_COLOURS, state_label
 from navigator.robot.robot import HEXMAN, RobotBody
+
+log = logging.getLogger(__name__)
+
+
+def rerun_cli() -> str | None:
+    """The ``rerun`` command that came with the rerun-sdk package (beside this Python), or on PATH."""
+    import shutil
+    import sys
+
+    beside = Path(sys.executable).parent / "rerun"
+    return str(beside) if beside.is_file() else shutil.which("rerun")
+
+
+def finalise_recording(rrd: Path, timeout: float = 300.0, continue_on_error: bool = False) -> bool:
+    """Give a recording its footer (the chunk index that lets a viewer seek) by re-writing it
+    through ``rerun rrd merge``, which keeps every chunk; the original is replaced only by a copy
+    that verifies. Recordings are written without one: rerun keeps the footer's index in the
+    writer's memory until the end (~700 B a chunk, ~100 chunks a second: a navigator grew
+    ~7 MB/min). With ``continue_on_error`` it also mends a file whose writer was killed."""
+    import subprocess
+
+    cli = rerun_cli()
+    if cli is None:
+        log.warning("cannot finalise %s: the rerun command is not installed (it opens, without fast seeking)", rrd)
+        return False
+    fixed = rrd.with_name(rrd.name + ".final")
+    cmd = [cli, "rrd", "merge", str(rrd), "-o", str(fixed)] + (["--continue-on-error"] if continue_on_error else [])
+    try:
+        subprocess.run(cmd, capture_output=True, timeout=timeout, check=True)
+        subprocess.run([cli, "rrd", "verify", str(fixed)], capture_output=True, timeout=timeout, check=True)
+    except (OSError, subprocess.SubprocessError) as exc:
+        log.warning("could not finalise %s: %s", rrd, exc)
+        fixed.unlink(missing_ok=True)
+        return False
+    fixed.replace(rrd)
+    return True
 
 
 def blueprint():
@@ -79,7 +116,8 @@ class RerunRecorder:
         self.path = Path(path) if path else None
         if self.path is not None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self.rec.save(str(self.path), default_blueprint=blueprint())
+            # no footer while recording (its index grows in memory): ``close`` writes it
+            self.rec.save(str(self.path), default_blueprint=blueprint(), write_footer=False)
         self.image_every = max(1, image_every)
         self.trajectory_every = max(2, trajectory_every)
         self._frames = 0
@@ -196,10 +234,12 @@ class RerunRecorder:
                 ml = det.mask_line
                 rec.log("mask/tsm", rr.LineStrips2D([[[ml.top_x, 0], [ml.bottom_x, m.shape[0] - 1]]], colors=(255, 40, 40), radii=0.8))
 
-    def close(self) -> None:
+    def close(self) -> bool:
+        """Flush and close; a file recording is then finalised with its footer (True once it has one)."""
         self._flush_track()
         self.rec.flush()
         self.rec.disconnect()
+        return self.path is not None and self.path.exists() and finalise_recording(self.path)
 
 
 def camera_overlay(state, det):

@@ -22,6 +22,7 @@ from fastapi.staticfiles import StaticFiles
 
 from server.deps import ServeSettings, Views
 from server.guards import Guards
+from server.memory import trim_forever
 from server.navproc import NavProcConfig
 from server.routes import control, field, recordings, state
 from server.routes.state import state_json
@@ -99,6 +100,7 @@ def create_app(settings: ServeSettings, supervisor: Supervisor | None = None, sc
         app.state.loop = asyncio.get_running_loop()
         store.mark_interrupted()
         await sup.start()
+        trimmer = asyncio.create_task(trim_forever())
         if settings.viser_port is not None:
             app.state.scene_task = asyncio.create_task(_start_scene(sup, settings, views, scene_factory))
         if settings.rerun_web_port is not None and settings.rerun_grpc_port is not None:
@@ -110,6 +112,7 @@ def create_app(settings: ServeSettings, supervisor: Supervisor | None = None, sc
         try:
             yield
         finally:
+            trimmer.cancel()
             if views.scene is not None:
                 with contextlib.suppress(Exception):
                     views.scene.stop()

@@ -93,7 +93,17 @@ def serve(args: argparse.Namespace, data: Path, token: str, generated: bool) -> 
         )
     if generated:
         print(show_token(token, data), flush=True)
-    # ws="websockets": the implementation with ping/pong, which the state socket paces each client by
-    config = uvicorn.Config(app, host=args.host, port=args.port, log_level="warning", timeout_graceful_shutdown=GRACEFUL_S, ws="websockets")
+    # ws="websockets": the implementation with ping/pong, which the state socket paces clients by that
+    # do not ack; no per-message deflate: each connection's zlib state is ~300 KB, and 50 viewers'
+    # compression cost CPU and left the server's heap 16 MB larger after they left
+    config = uvicorn.Config(
+        app,
+        host=args.host,
+        port=args.port,
+        log_level="warning",
+        timeout_graceful_shutdown=GRACEFUL_S,
+        ws="websockets",
+        ws_per_message_deflate=False,
+    )
     RownavServer(config, app).run()
     return 0

@@ -49,23 +49,24 @@ class Views:
     rerun_web_port: int | None = None
 
 
-def supervisor(request: Request) -> Supervisor:
+async def supervisor(request: Request) -> Supervisor:  # async, as every dependency here: a sync one runs on
+    # anyio's thread pool, and a burst of 50 viewers started 40 threads, each with its own malloc arena
     return request.app.state.supervisor
 
 
-def store(request: Request) -> RunStore:
+async def store(request: Request) -> RunStore:
     return request.app.state.store
 
 
-def settings(request: Request) -> ServeSettings:
+async def settings(request: Request) -> ServeSettings:
     return request.app.state.settings
 
 
-def views(request: Request) -> Views:
+async def views(request: Request) -> Views:
     return request.app.state.views
 
 
-def authorised(request: Request, authorization: str | None = Header(default=None)) -> None:
+async def authorised(request: Request, authorization: str | None = Header(default=None)) -> None:
     """Control needs ``Authorization: Bearer <token>``, compared in constant time."""
     given = ""
     if authorization and authorization.lower().startswith("bearer "):
@@ -96,11 +97,11 @@ def operator_name(raw: str | None, host: str | None) -> str:
     return name or f"anonymous ({host or 'unknown'})"
 
 
-def operator(request: Request, x_operator: str | None = Header(default=None)) -> str:
+async def operator(request: Request, x_operator: str | None = Header(default=None)) -> str:
     return operator_name(x_operator, request.client.host if request.client else None)
 
 
-def lease_id(x_lease: str | None = Header(default=None)) -> str | None:
+async def lease_id(x_lease: str | None = Header(default=None)) -> str | None:
     return x_lease
 
 

@@ -135,15 +135,16 @@ class RunRecorder:
     def with_figures(self, meta: dict, state) -> dict:
         """The run's figures added to its summary: seconds for a long field, so never on the
         navigator's step (``NavigatorLink`` computes them on a thread)."""
+        final = {}
         if self.rec is not None:
-            self.rec.close()  # flushing a long run's recording takes a while too
+            final["recording_final"] = self.rec.close()  # flushing and finalising a long run's recording take a while too
             self.rec = None
         figures = {}
         try:
             figures = self.figures(state) if self.field is not None else {}
         except Exception as exc:  # the figures are a report, never a reason to lose the run
             figures = {"figures_error": str(exc)}
-        meta = {**meta, **figures}
+        meta = {**meta, **final, **figures}
         self.store.write_meta(self.id, meta)
         return meta
 

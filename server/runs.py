@@ -71,7 +71,8 @@ class RunStore:
 
     def mark_interrupted(self) -> int:
         """Runs left "running" by a supervisor that stopped without finishing them: their
-        outcome says so and their recording is re-finalised."""
+        outcome says so and their recording is re-finalised. So is the recording of a run that
+        ended but was cut off before its footer was written (no ``recording_final``)."""
         n = 0
         for meta in self.root.glob("*/run.json"):
             m = self.read_meta(meta)
@@ -80,6 +81,9 @@ class RunStore:
             if m.get("outcome") == "running":
                 self.end_crashed(meta.parent.name, "interrupted", "the supervisor stopped during the run")
                 n += 1
+            elif "recording_final" not in m and "recording_repaired" not in m and (meta.parent / "run.rrd").is_file():
+                m["recording_repaired"] = repair_recording(meta.parent / "run.rrd")
+                self.write_meta(meta.parent.name, m)
         return n
 
     def end_crashed(self, run_id: str, outcome: str, cause: str) -> dict | None:
@@ -112,32 +116,9 @@ class RunStore:
         return out
 
 
-def _rerun_cli() -> str | None:
-    import shutil
-    import sys
-
-    beside = Path(sys.executable).parent / "rerun"
-    return str(beside) if beside.is_file() else shutil.which("rerun")
-
-
 def repair_recording(rrd: Path, timeout: float = 120.0) -> bool:
-    """Re-write a recording without its footer (its writer was killed) through ``rerun rrd
-    merge --continue-on-error``; the original is replaced only by a copy that verifies."""
-    import subprocess
+    """Re-write a recording whose writer was killed (no footer, perhaps a cut-off last chunk),
+    keeping what it holds; the original is replaced only by a copy that verifies."""
+    from navigator.record import finalise_recording
 
-    cli = _rerun_cli()
-    if cli is None:
-        log.warning("cannot repair %s: the rerun command is not installed", rrd)
-        return False
-    fixed = rrd.with_name(rrd.name + ".repaired")
-    try:
-        subprocess.run(
-            [cli, "rrd", "merge", str(rrd), "-o", str(fixed), "--continue-on-error"], capture_output=True, timeout=timeout, check=True
-        )
-        subprocess.run([cli, "rrd", "verify", str(fixed)], capture_output=True, timeout=timeout, check=True)
-    except (OSError, subprocess.SubprocessError) as exc:
-        log.warning("could not repair %s: %s", rrd, exc)
-        fixed.unlink(missing_ok=True)
-        return False
-    fixed.replace(rrd)
-    return True
+    return finalise_recording(rrd, timeout=timeout, continue_on_error=True)

@@ -216,11 +216,24 @@ def test_a_slow_websocket_client_reads_fresh_states_and_a_fast_one_keeps_its_rat
                 n += 1
         return n
 
-    async def both():
-        return await asyncio.gather(slow(12.0), fast(12.0))
+    async def slow_acking(seconds: float) -> list[float]:
+        """A slow reader that acks each state when it is ready for the next, as the dashboard does."""
+        ages = []
+        async with websockets.connect(url + "?ack=1") as ws:  # the library's own queue of 16: only acks keep it empty
+            t0 = time.monotonic()
+            while time.monotonic() - t0 < seconds:
+                msg = json.loads(await ws.recv())
+                ages.append(time.time() - msg["server_time"])
+                await asyncio.sleep(1.0)
+                await ws.send(json.dumps({"ack": msg["seq"]}))
+        return ages
 
-    ages, n_fast = asyncio.run(both())
+    async def both():
+        return await asyncio.gather(slow(12.0), slow_acking(12.0), fast(12.0))
+
+    ages, acked_ages, n_fast = asyncio.run(both())
     assert len(ages) >= 10 and max(ages[3:]) <= 3.5, ages  # its own queue and one in flight; was 53 s after 60 s
+    assert len(acked_ages) >= 10 and max(acked_ages[1:]) <= 0.5, acked_ages  # only the newest state, sent on its ack
     assert n_fast / 12.0 >= 9.0
 
 

@@ -147,8 +147,11 @@ $("camera").addEventListener("error", () => setTimeout(() => { $("camera").src =
 
 // ---- live state -----------------------------------------------------------------------------
 function connect() {
-  const ws = new WebSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws/state`);
-  ws.onmessage = (m) => { const s = JSON.parse(m.data); noteArrival(s); update(s); };
+  const ws = new WebSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws/state?ack=1`);
+  ws.onmessage = (m) => {  // drawn, then acked: the server sends the next state only now, so a slow page never lags
+    const s = JSON.parse(m.data); noteArrival(s); update(s);
+    if (ws.readyState === WebSocket.OPEN) ws.send(JSON.stringify({ ack: s.seq }));
+  };
   ws.onclose = () => { $("event").textContent = "connection lost: reconnecting…"; setTimeout(connect, 1000); };
 }
 

@@ -113,12 +113,33 @@ def _ws_protocol(ws: WebSocket):
     return None
 
 
+class _Acks:
+    """The client's own pacing: a client that connects with ``?ack=1`` and sends ``{"ack": seq}``
+    after drawing each state is sent the next one only then. A ping's pong proves only that the
+    client's network stack read the bytes, and a client library (or a browser) may hold several
+    states behind a slow reader; the ack says the state was taken."""
+
+    def __init__(self, used: bool) -> None:
+        self.used = used
+        self.event = asyncio.Event()
+
+    async def read(self, ws: WebSocket) -> None:
+        while True:
+            msg = await ws.receive()
+            if msg.get("type") == "websocket.disconnect":
+                return
+            text = msg.get("text")
+            if text and '"ack"' in text[:64]:
+                self.event.set()
+
+
 @router.websocket("/ws/state")
 async def ws_state(ws: WebSocket) -> None:
-    """The newest state, at most 10 Hz, to each client at the pace it reads: after each state a
-    ping goes out, and until its pong is back newer states replace each other instead of piling
-    up in buffers (a slow client gets fewer, fresh states, never a backlog); a client that
-    stops reading is closed. Each message carries ``server_time`` for the age the page shows."""
+    """The newest state, at most 10 Hz, to each client at the pace it reads. A client that acks
+    each state (``?ack=1``, as the dashboard does) gets the next one after its ack; for others a ping follows
+    each state, and until its pong is back newer states replace each other instead of piling up
+    in buffers. Either way a slow client gets fewer, fresh states, never a backlog, and a client
+    that stops reading is closed. Each message carries ``server_time`` for the age the page shows."""
     import socket
 
     sup, settings = ws.app.state.supervisor, ws.app.state.settings
@@ -129,21 +150,26 @@ async def ws_state(ws: WebSocket) -> None:
         if sock is not None:
             with contextlib.suppress(OSError):
                 sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, SOCKET_BUFFER)
-    seq, pong, ping_t = -1, None, 0.0
+    acks = _Acks(used=ws.query_params.get("ack") in ("1", "true"))
+    reader = asyncio.create_task(acks.read(ws))
+    seq, pong, sent_t = -1, None, 0.0
     closing = ws.app.state.closing
     try:
-        while not closing.is_set():
+        while not closing.is_set() and not reader.done():
             seq = await sup.wait_change(seq, timeout=0.1)  # at least 10 Hz, newest state only
-            if pong is not None and not pong.done():
-                if time.monotonic() - ping_t > PONG_TIMEOUT_S:
+            waiting = (not acks.event.is_set()) if acks.used else (pong is not None and not pong.done())
+            if waiting and sent_t:
+                if time.monotonic() - sent_t > PONG_TIMEOUT_S:
                     await ws.close(code=1008, reason="not reading: closed")
                     return
                 continue  # the last state is not taken yet: this one is dropped, the newest goes next
             msg = state_json(sup, settings)
             msg["server_time"] = time.time()
+            acks.event.clear()
             await asyncio.wait_for(ws.send_json(msg), SEND_TIMEOUT_S)
-            if proto is not None:
-                pong, ping_t = await proto.ping(), time.monotonic()
+            sent_t = time.monotonic()
+            if proto is not None and not acks.used:
+                pong = await proto.ping()
     except asyncio.TimeoutError:
         with contextlib.suppress(Exception):
             await ws.close(code=1008, reason="not reading: closed")
@@ -153,12 +179,31 @@ async def ws_state(ws: WebSocket) -> None:
         if type(exc).__name__.startswith("ConnectionClosed"):
             return
         raise
+    finally:
+        reader.cancel()
+        with contextlib.suppress(BaseException):
+            await reader
+
+
+BOUNDARY = "rownavframe"
+
+
+class _MjpegPart:
+    """The newest frame as one multipart part, built once and sent to every viewer (50 viewers
+    once meant 50 copies of each frame)."""
+
+    jpg, part = None, b""
+
+    @classmethod
+    def of(cls, jpg: bytes) -> bytes:
+        if jpg is not cls.jpg:  # by identity: each frame is a new bytes object, whichever app it came from
+            head = f"--{BOUNDARY}\r\nContent-Type: image/jpeg\r\nContent-Length: {len(jpg)}\r\n\r\n".encode()
+            cls.jpg, cls.part = jpg, b"".join((head, jpg, b"\r\n"))
+        return cls.part
 
 
 @router.get("/stream/camera.mjpg", include_in_schema=False)  # an endless multipart stream: not an API operation
 async def camera_stream(request: Request, sup: deps.SupervisorDep) -> StreamingResponse:
-    boundary = "rownavframe"
-
     async def frames():
         last = -1
         closing = request.app.state.closing
@@ -167,13 +212,12 @@ async def camera_stream(request: Request, sup: deps.SupervisorDep) -> StreamingR
                 return
             snap = sup.snap
             if snap.jpeg is not None and snap.frame_seq != last:
-                last = snap.frame_seq
-                jpg = snap.jpeg  # always the newest frame: a slow client skips frames, nothing queues
-                yield (f"--{boundary}\r\nContent-Type: image/jpeg\r\nContent-Length: {len(jpg)}\r\n\r\n").encode() + jpg + b"\r\n"
+                last = snap.frame_seq  # always the newest frame: a slow client skips frames, nothing queues
+                yield _MjpegPart.of(snap.jpeg)
             else:
                 await asyncio.sleep(0.02)
 
-    return StreamingResponse(frames(), media_type=f"multipart/x-mixed-replace; boundary={boundary}")
+    return StreamingResponse(frames(), media_type=f"multipart/x-mixed-replace; boundary={BOUNDARY}")
 
 
 @router.get(
