@@ -43,3 +43,15 @@ def hex_colour(rgb: tuple[int, int, int]) -> str:
 def palette() -> dict[str, dict[str, str]]:
     """Both palettes as CSS colours, as /api/config serves them."""
     return {"states": {k: hex_colour(v) for k, v in STATE_COLOURS.items()}, "modes": {k: hex_colour(v) for k, v in MODE_COLOURS.items()}}
+
+
+def field_map(f) -> dict:
+    """A field as the dashboard and the review page draw it: each row's end points (metres, in
+    the field's frame) and the spans around them."""
+    rows = []
+    for i in range(f.rows):
+        a, b = f.row_extent(i)
+        rows.append([[round(a, 3), round(float(f.row_y(i, a)), 3)], [round(b, 3), round(float(f.row_y(i, b)), 3)]])
+    c = f.config
+    spans = {"row_spacing": c.row_spacing, "row_length": c.row_length, "headland": c.headland, "verge": c.verge}
+    return {"rows": rows, **spans, "name": c.name}

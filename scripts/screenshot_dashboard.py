@@ -1,7 +1,9 @@
 #!/usr/bin/env python
 """A screenshot of the dashboard during a run, for the README (headless Chromium).
 
-    python scripts/screenshot_dashboard.py [--after 26] [--out docs/img/dashboard.png]
+python scripts/screenshot_dashboard.py [--after 26] [--out docs/img/dashboard.png] [--size 1380x980]
+python scripts/screenshot_dashboard.py --size 390x844 --out docs/img/dashboard-phone.png     # a phone
+python scripts/screenshot_dashboard.py --size 820x1180 --out docs/img/dashboard-tablet.png   # a tablet
 """
 
 from __future__ import annotations
@@ -23,6 +25,8 @@ def main() -> int:
     ap.add_argument("--after", type=float, default=26.0, help="seconds into the run")
     ap.add_argument("--field", default="paper-sugar-beet")
     ap.add_argument("--out", default="docs/img/dashboard.png")
+    ap.add_argument("--size", default="1380x980", help="viewport WxH (a phone: 390x844; a tablet: 820x1180)")
+    ap.add_argument("--full-page", action="store_true", help="the whole page, not only what the screen shows")
     args = ap.parse_args()
     from playwright.sync_api import sync_playwright
 
@@ -31,7 +35,10 @@ def main() -> int:
         try:
             with sync_playwright() as p:
                 b = p.chromium.launch(executable_path=shutil.which("chromium"), args=["--no-sandbox", "--disable-gpu"])
-                page = b.new_page(viewport={"width": 1380, "height": 980})
+                w, h = (int(v) for v in args.size.split("x"))
+                small = w < 1000
+                view = {"width": w, "height": h}
+                page = b.new_page(viewport=view, device_scale_factor=2 if small else 1, has_touch=small, is_mobile=small)
                 page.goto(srv.url + "/")
                 page.fill("#token-input", srv.token)
                 page.click("#token-save")
@@ -39,7 +46,8 @@ def main() -> int:
                 page.click("#btn-start")
                 time.sleep(args.after)
                 Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-                page.screenshot(path=args.out, full_page=True)
+                page.evaluate("window.scrollTo(0, 0)")  # clicking Start scrolled it into view
+                page.screenshot(path=args.out, full_page=args.full_page or not small)
                 b.close()
         finally:
             srv.close()

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import json
 import os
 import signal
 import statistics
@@ -47,10 +48,11 @@ def viewers(base: str, k: int, stop: threading.Event, counts: dict) -> None:
     async def state() -> None:
         while not stop.is_set():
             try:
-                async with websockets.connect(base.replace("http", "ws") + "/ws/state") as ws:
+                async with websockets.connect(base.replace("http", "ws") + "/ws/state?ack=1") as ws:
                     while not stop.is_set():
-                        await asyncio.wait_for(ws.recv(), 10)
+                        msg = json.loads(await asyncio.wait_for(ws.recv(), 10))
                         counts["states"] += 1
+                        await ws.send(json.dumps({"ack": msg.get("seq")}))  # as the dashboard does
             except Exception:  # noqa: BLE001  the server restarting its navigator: reconnect
                 counts["reconnects"] += 1
                 await asyncio.sleep(1)
@@ -81,6 +83,22 @@ def flat(series: list[tuple[float, float]], t_from: float) -> dict | None:
     first = statistics.median(v for t, v in s if t <= s[0][0] + 60)
     last = statistics.median(v for t, v in s if t >= s[-1][0] - 60)
     return {"after_warmup_mb": round(first, 1), "end_mb": round(last, 1), "change_pct": round(100 * (last / first - 1), 2)}
+
+
+def outcomes_right(runs: list[dict], kills: int) -> bool:
+    """Each killed run a fault that names the navigator's exit; the last one stopped (or done);
+    any between them done (a field finished early and driven again)."""
+    ordered = sorted(runs, key=lambda r: r["id"])
+    faults = [r for r in ordered if r.get("outcome") == "fault"]
+    killed_named = all("navigator" in (r.get("cause") or "") for r in faults)
+    others = [r for r in ordered if r.get("outcome") != "fault"]
+    return (
+        len(faults) == kills
+        and killed_named
+        and bool(ordered)
+        and ordered[-1].get("outcome") in ("stopped", "done")
+        and all(r.get("outcome") in ("stopped", "done") for r in others)
+    )
 
 
 def main() -> int:
@@ -126,8 +144,12 @@ def main() -> int:
                     next_kill += 1
                 time.sleep(10)
             srv.post("/api/stop")
-            time.sleep(3)
-            runs = srv.client.get("/api/recordings").json()
+
+            def last_run_closed():  # its figures computed and its recording given its footer
+                listed = srv.client.get("/api/recordings").json()
+                return listed if listed and "recording_final" in listed[0] else None
+
+            runs = wait_for(last_run_closed, timeout=120)
         finally:
             stop.set()
             srv.close()
@@ -151,9 +173,12 @@ def main() -> int:
         navigator_rss=[flat(s, (s[0][0] if s else 0) + WARMUP_S) for s in nav_rss],
         runs=[{k: r.get(k) for k in ("id", "outcome", "cause", "rows_done", "coverage_pct", "rrd_bytes")} for r in runs],
         rrd_verified=verified,
+        outcomes_right=outcomes_right(runs, a.kills),
     )
     emit_report(report, a.json)
-    bad = crashes or not all(verified.values())
+    sup, navs = report["supervisor_rss"], [n for n in report["navigator_rss"] if n is not None]
+    flat_ok = sup is not None and abs(sup["change_pct"]) <= 5 and all(abs(n["change_pct"]) <= 5 for n in navs)
+    bad = crashes or not all(verified.values()) or not report["outcomes_right"] or not flat_ok
     return 1 if bad else 0
 
 

@@ -13,13 +13,13 @@ import contextlib
 import threading
 import time
 from contextlib import asynccontextmanager
-from pathlib import Path
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 
+from server import deps
 from server.deps import ServeSettings, Views
 from server.guards import Guards
 from server.memory import trim_forever
@@ -30,7 +30,7 @@ from server.runs import RunStore
 from server.supervisor import Supervisor
 
 __all__ = ["ServeSettings", "create_app", "state_json"]
-WEB = Path(__file__).resolve().parent.parent / "web"
+WEB = deps.WEB
 
 
 def _supervisor(settings: ServeSettings, store: RunStore) -> Supervisor:

@@ -22,6 +22,7 @@ import json
 from typing import Any
 
 from navigator.messages import Command, CommandResult, NavigatorState, parse_command
+from server.runs import RUN_LISTS
 
 
 def command_msg(msg_id: int, cmd: Command) -> dict[str, Any]:
@@ -49,4 +50,8 @@ def read_state(msg: dict[str, Any]) -> NavigatorState:
 
 
 def run_msg(summary: dict[str, Any]) -> dict[str, Any]:
-    return {"kind": "run", "run": json.dumps(summary)}
+    """A finished run's summary for the supervisor's ``last_run`` (sent with every state): its
+    lists are left to run.json, their lengths kept."""
+    light = {k: v for k, v in summary.items() if k not in RUN_LISTS}
+    light.update({f"{k}_n": len(summary.get(k) or []) for k in RUN_LISTS if k in summary})
+    return {"kind": "run", "run": json.dumps(light)}

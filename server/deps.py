@@ -13,6 +13,8 @@ from fastapi import Depends, Header, HTTPException, Request
 from server.runs import RunStore
 from server.supervisor import Supervisor
 
+WEB = Path(__file__).resolve().parent.parent / "web"  # the dashboard and the review page, no build step
+
 
 @dataclass(frozen=True)
 class ServeSettings:

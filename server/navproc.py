@@ -52,6 +52,9 @@ class NavProcConfig:
 
 
 LIVE_MEMORY_LIMIT = "64MiB"  # what the live rerun server keeps for late viewers (rerun's default, 1 GiB, grew the navigator ~12 MB/min)
+INTERVENTIONS = ("takeover", "release", "pause", "resume", "estop", "estop_reset", "stop")  # an operator's acts a run keeps
+EVENTS_KEPT = 2000  # a run's summary keeps its last events and warnings
+REVIEW_POINTS = 4000  # the most samples of track and errors the review page gets
 META_EVERY_S = 5.0  # how often a run under way rewrites its run.json (duration, rows done)
 
 
@@ -76,6 +79,14 @@ class RunRecorder:
         self.rec = RerunRecorder(self.path, recording_id=f"run-{self.id}", field=field, body=body) if cfg.record else None
         self.live = RerunRecorder(None, field=field, stream=live_stream, body=body) if live_stream is not None else None
         self.log = new_track_log()
+        self.series: dict[str, list] = {"t": [], "dtheta_deg": [], "dl_px": [], "w": []}  # what the review page plots
+        self.events: list[dict] = []
+        self.warnings: list[dict] = []
+        self.interventions: list[dict] = []
+        self._last_event: str | None = None
+        self._last_warning: str | None = None
+        self.damaged: set | None = None  # plants crushed, where the simulator knows (set by the link)
+        self.damaged_before = 0
         self.latencies: list[float] = []  # ms, camera stamp to command on the wire (a robot on the wire)
         self._latency_frame: int | None = None
         self.t0: float | None = None
@@ -105,12 +116,48 @@ class RunRecorder:
         self.log["behaviour"].append(state.behaviour.value)
         self.log["fsm"].append(state.fsm_state or "")
         self.log["row"].append(state.row_index)
+        p = state.perception
+        for k, v in (("t", state.t), ("dtheta_deg", p.dtheta_deg), ("dl_px", p.dl_px), ("w", state.cmd.w)):
+            self.series[k].append(None if v is None or not math.isfinite(v) else round(float(v), 4))
+        if state.event and state.event != self._last_event:
+            self._last_event = state.event
+            self.events.append({"t": round(state.t, 2), "event": state.event, "mode": state.mode.value})
+            del self.events[:-EVENTS_KEPT]
+        if state.warning and state.warning != self._last_warning:
+            self.warnings.append({"t": round(state.t, 2), "warning": state.warning})
+            del self.warnings[:-EVENTS_KEPT]
+        self._last_warning = state.warning
         if state.latency_ms is not None and state.frame is not None and state.frame != self._latency_frame:
             self.latencies.append(state.latency_ms)  # once per frame steered on
             self._latency_frame = state.frame
         if time.monotonic() - self._meta_written >= META_EVERY_S:  # the list shows a run under way growing
             self.store.write_meta(self.id, self.meta(outcome="running", rows_done=state.rows_done))
             self._meta_written = time.monotonic()
+
+    def note_intervention(self, kind: str, by: str, t: float | None) -> None:
+        """An operator's act on the run (takeover, release, pause, resume, e-stop, stop)."""
+        wall = time.strftime("%Y-%m-%dT%H:%M:%S")
+        self.interventions.append({"t": None if t is None else round(t, 2), "wall": wall, "kind": kind, "by": by})
+
+    def review(self, skipped_rows: list[int] | None) -> dict:
+        """What the review page draws beyond the summary: the track, the plotted errors and the
+        field, thinned to at most REVIEW_POINTS samples."""
+        from navigator.presentation import field_map
+
+        n = len(self.log["t"])
+        k = max(1, math.ceil(n / REVIEW_POINTS))
+        track = [[round(x, 3), round(y, 3)] for x, y in zip(self.log["x"][::k], self.log["y"][::k])]
+        field = field_map(self.field) if self.field is not None else None
+        rows_done = None
+        if field is not None and skipped_rows is not None:
+            rows_done = [i not in set(skipped_rows) for i in range(len(field["rows"]))]
+        return {
+            "track": track,
+            "track_t": [round(t, 2) for t in self.log["t"][::k]],
+            "series": {key: v[::k] for key, v in self.series.items()},
+            "field": field,
+            "rows_done": rows_done,
+        }
 
     def end(self, state) -> dict:
         """The run's end: its outcome written at once (the recording is closed and the figures
@@ -128,7 +175,10 @@ class RunRecorder:
         if self.latencies:
             extra["latency_median_ms"] = round(float(np.median(self.latencies)), 1)
             extra["latency_p95_ms"] = round(float(np.percentile(self.latencies, 95)), 1)
+        if self.damaged is not None:
+            extra["crop_damage"] = len(self.damaged) - self.damaged_before
         meta = self.meta(outcome=outcome, cause=cause, rows_done=state.rows_done, **extra)
+        meta.update(events=self.events, interventions=self.interventions, warnings=self.warnings)
         self.store.write_meta(self.id, meta)
         return meta
 
@@ -145,6 +195,8 @@ class RunRecorder:
         except Exception as exc:  # the figures are a report, never a reason to lose the run
             figures = {"figures_error": str(exc)}
         meta = {**meta, **final, **figures}
+        with contextlib.suppress(Exception):  # the review's extra data never costs the run its summary
+            self.store.write_review(self.id, self.review(figures.get("skipped_rows")))
         self.store.write_meta(self.id, meta)
         return meta
 
@@ -164,6 +216,7 @@ class RunRecorder:
             "rows_total": cov["rows_total"],
             "xte_median_cm": round(100 * float(np.median(xte)), 2) if xte.size else None,
             "heading_median_deg": round(math.degrees(float(np.median(ev.heading))), 2) if xte.size else None,
+            "skipped_rows": cov["skipped_rows"],
             "switches": sum(1 for b0, b1 in zip(self.log["behaviour"], self.log["behaviour"][1:]) if b0 != switching and b1 == switching),
         }
 
@@ -195,7 +248,10 @@ class NavigatorLink:
 
     def _new_run(self) -> RunRecorder:
         sw = self.session.config.navigation.switch
-        return RunRecorder(self.store, self.session.field, self.cfg, self.nav.robot, sw.robot_length + sw.clearance, self.live)
+        run = RunRecorder(self.store, self.session.field, self.cfg, self.nav.robot, sw.robot_length + sw.clearance, self.live)
+        run.damaged = getattr(getattr(self.session, "world", None), "damaged", None)  # the simulator's truth; None on a real robot
+        run.damaged_before = len(run.damaged) if run.damaged is not None else 0
+        return run
 
     def send(self, msg: dict) -> None:
         with self._send_lock:
@@ -240,6 +296,8 @@ class NavigatorLink:
             result = nav.submit(cmd)
             if fresh and not result.accepted:
                 self.run = None
+            elif result.accepted and self.run is not None and cmd.type in INTERVENTIONS:
+                self.run.note_intervention(cmd.type, cmd.source, nav.state.t if nav.state is not None else None)
             self.send(result_msg(mid, result))
 
     def publish(self, state) -> None:

@@ -11,6 +11,8 @@ from pathlib import Path
 
 log = logging.getLogger("rownav.runs")
 
+RUN_LISTS = ("events", "interventions", "warnings")  # what a run's summary lists, left out of the runs list
+
 RUN_ID = re.compile(r"^[0-9A-Za-z][0-9A-Za-z_-]{0,63}$")
 
 
@@ -48,6 +50,46 @@ class RunStore:
         tmp = folder / "run.json.tmp"
         tmp.write_text(json.dumps(meta, indent=1))
         tmp.replace(folder / "run.json")
+
+    def write_review(self, run_id: str, review: dict) -> None:
+        """What the review page draws beyond run.json (track, plotted errors, field): kept apart so
+        that listing the runs reads only their summaries."""
+        folder = self.folder(run_id)
+        if folder is None:
+            raise ValueError(f"bad run id {run_id!r}")
+        tmp = folder / "review.json.tmp"
+        tmp.write_text(json.dumps(review, separators=(",", ":")))
+        tmp.replace(folder / "review.json")
+
+    def run(self, run_id: str) -> dict | None:
+        """One run as the review page reads it: its summary and, where it was written, its review
+        data; a run from before either existed still opens with what it has."""
+        folder = self.folder(run_id)
+        if folder is None or not (folder / "run.json").is_file():
+            return None
+        m = self.read_meta(folder / "run.json")
+        if m is None:
+            return None
+        rrd = folder / "run.rrd"
+        m["id"] = run_id
+        m["rrd"] = recording_url(run_id) if rrd.is_file() else None
+        m["rrd_bytes"] = rrd.stat().st_size if rrd.is_file() else 0
+        m.setdefault("events", [])
+        m.setdefault("interventions", [])
+        m.setdefault("warnings", [])
+        review = folder / "review.json"
+        m["review"] = self.read_meta(review) if review.is_file() else None
+        return m
+
+    def delete(self, run_id: str) -> bool:
+        """Remove a run's folder (its summary, review and recording); False if there is none."""
+        import shutil
+
+        folder = self.folder(run_id)
+        if folder is None or not folder.is_dir():
+            return False
+        shutil.rmtree(folder)
+        return True
 
     def recording(self, run_id: str) -> Path | None:
         folder = self.folder(run_id)
@@ -112,6 +154,9 @@ class RunStore:
             m["id"] = meta.parent.name
             m["rrd"] = recording_url(m["id"]) if rrd.is_file() else None  # an API URL, never a server path
             m["rrd_bytes"] = rrd.stat().st_size if rrd.is_file() else 0
+            for k in RUN_LISTS:  # the list stays light: the review page has them
+                if k in m:
+                    m[f"{k}_n"] = len(m.pop(k) or [])
             out.append(m)
         return out
 

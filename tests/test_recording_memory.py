@@ -56,3 +56,30 @@ def test_a_file_recording_keeps_the_writer_flat_and_closes_with_a_footer(tmp_pat
     assert verify.returncode == 0, verify.stderr[-1000:]
     stats = subprocess.run([cli, "rrd", "print", str(rrd)], capture_output=True, text=True, timeout=120)
     assert stats.returncode == 0 and stats.stdout.count("Chunk") >= 1
+
+
+def test_a_run_cut_off_before_its_footer_is_mended_at_the_next_start(tmp_path):
+    """A run ended (its outcome written) but shut down before its recording got its footer:
+    the next start gives it one, keeping its data."""
+    import rerun as rr
+
+    from server.runs import RunStore
+
+    cli = rerun_cli()
+    if cli is None:
+        pytest.skip("the rerun command is not installed: the footer cannot be written")
+    store = RunStore(tmp_path)
+    store.write_meta("20261216-000000", {"id": "20261216-000000", "outcome": "stopped"})
+    rrd = tmp_path / "20261216-000000" / "run.rrd"
+    stream = rr.RecordingStream("rownav", recording_id="cut-off")
+    stream.save(str(rrd), write_footer=False)
+    for i in range(50):
+        stream.set_time("step", sequence=i)
+        stream.log("x", rr.Scalars(float(i)))
+    stream.flush()
+    stream.disconnect()
+    assert subprocess.run([cli, "rrd", "verify", str(rrd)], capture_output=True).returncode != 0
+    assert store.mark_interrupted() == 0  # it was not running: its outcome stays
+    meta = store.read_meta(rrd.parent / "run.json")
+    assert meta["outcome"] == "stopped" and meta["recording_repaired"] is True
+    assert subprocess.run([cli, "rrd", "verify", str(rrd)], capture_output=True).returncode == 0

@@ -110,7 +110,7 @@ function stopTeleop() {
   if (pad.classList.contains("active")) api("/api/teleop", { v: 0, w: 0 }, true);
   state.teleop = null;
   pad.classList.remove("active");
-  $("pad-dot").style.left = "87px"; $("pad-dot").style.top = "87px";
+  $("pad-dot").style.left = "calc(50% - 13px)"; $("pad-dot").style.top = "calc(50% - 13px)";
 }
 function padVector(e) {
   const r = pad.getBoundingClientRect();
@@ -170,7 +170,21 @@ setInterval(() => {  // a state that stops coming ages on screen
   const age = Math.max(0, Date.now() / 1000 - s.server_time - clockOffset) + (s.latency_s || 0);
   $("state-age").textContent = fmt(1000 * age, 0);
   $("state-age-wrap").classList.toggle("stale", age > 1.0);
+  cameraStale(s, age);
 }, 250);
+
+// the camera panel says when its picture is not live: the MJPEG stream keeps the last frame
+// and its caption, which must not pass for the present
+function cameraStale(s, age) {
+  let why = null;
+  if (age > 1.0) why = `no state for ${age.toFixed(1)} s`;
+  else if (s.mode === "fault") why = `fault: ${s.cause || "navigator"}`;
+  else if (s.lamps && !s.lamps.camera) why = s.sensor_fault || "no camera frames";
+  const el = $("camera-stale");
+  el.hidden = !why;
+  el.textContent = why ? `camera stale · ${why}` : "";
+  $("camera").classList.toggle("stale", !!why);
+}
 
 function fmt(v, nd = 2) { return v === null || v === undefined ? "–" : Number(v).toFixed(nd); }
 
@@ -381,7 +395,7 @@ function figures(run) {
   const rows = [["outcome", run.outcome + (run.cause ? ` (${run.cause})` : "")], ["coverage", run.coverage_pct != null ? `${run.coverage_pct} %` : "–"],
     ["rows", run.rows_traversed != null ? `${run.rows_traversed}/${run.rows_total}` : "–"], ["switches", run.switches ?? "–"],
     ["cross-track", run.xte_median_cm != null ? `${run.xte_median_cm} cm` : "–"], ["heading", run.heading_median_deg != null ? `${run.heading_median_deg}°` : "–"],
-    ["duration", `${Math.round(run.duration_s)} s`]];
+    ["duration", `${Math.round(run.duration_s)} s`], ["interventions", run.interventions_n ?? "–"]];
   // built as nodes with textContent: what the server echoes (a cause with an operator's name) is text, never markup
   const box = $("figures"), h = document.createElement("h3"), dl = document.createElement("dl");
   h.textContent = "Last run";
@@ -390,7 +404,9 @@ function figures(run) {
     dt.textContent = k; dd.textContent = String(v);
     dl.append(dt, dd);
   }
-  box.replaceChildren(h, dl);
+  const review = document.createElement("a");
+  review.href = `/runs/${encodeURIComponent(run.id)}`; review.textContent = "review this run";
+  box.replaceChildren(h, dl, review);
 }
 
 async function recordings() {
@@ -401,7 +417,9 @@ async function recordings() {
     for (const r of list.slice(0, 30)) {
       const tr = document.createElement("tr");
       const size = r.rrd_bytes ? `${(r.rrd_bytes / 1e6).toFixed(1)} MB` : "–";
-      const cells = [r.id, r.field, (r.duration_s / 60).toFixed(1), r.outcome, r.coverage_pct != null ? `${r.coverage_pct} %` : "–"];
+      const idCell = document.createElement("td"), page = document.createElement("a");
+      page.href = `/runs/${encodeURIComponent(r.id)}`; page.textContent = r.id; page.title = "review this run"; idCell.appendChild(page); tr.appendChild(idCell);
+      const cells = [r.field, (r.duration_s / 60).toFixed(1), r.outcome, r.coverage_pct != null ? `${r.coverage_pct} %` : "–"];
       for (const v of cells) { const td = document.createElement("td"); td.textContent = v ?? "–"; tr.appendChild(td); }
       const td = document.createElement("td");
       if (r.rrd_bytes) { const a = document.createElement("a"); a.href = `/api/recordings/${encodeURIComponent(r.id)}`; a.textContent = size; td.appendChild(a); } else td.textContent = "–";
@@ -426,5 +444,5 @@ async function boot() {
   setInterval(recordings, 10000);
   connect();
 }
-window.rownav = { state, update };  // for the browser console and the tests
+window.rownav = { state, update, cameraStale };  // for the browser console and the tests
 boot();

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from navigator.cli import detect, replay, serve, sim, train, trial
+from navigator.cli import detect, replay, serve, sim, sweep, train, trial
 from navigator.cli.common import Help, UsageError, version
 
 __all__ = ["UsageError", "build_parser", "main"]
@@ -15,7 +15,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rownav", description="Vision-based navigation for arable fields", formatter_class=Help)
     p.add_argument("--version", action="version", version=f"rownav {version()}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=argparse.ArgumentParser)
-    for module in (detect, sim, trial, serve, replay, train):
+    for module in (detect, sim, trial, sweep, serve, replay, train):
         module.add_parser(sub)
     return p
 

@@ -24,7 +24,6 @@ def check_threads(n: int | None) -> None:
         raise UsageError("--threads must be at least 1")
 
 
-
 class Help(argparse.HelpFormatter):
     """Shows each option's default, unless its help already says it or there is none."""
 
@@ -36,8 +35,6 @@ class Help(argparse.HelpFormatter):
         return f"{h} (default: %(default)s)"
 
 
-
-
 def version() -> str:
     try:
         from importlib.metadata import version
@@ -45,8 +42,6 @@ def version() -> str:
         return version("rownav")
     except Exception:  # noqa: BLE001 - not installed: running from the source tree
         return "0.1.0"
-
-
 
 
 def add_field_options(p: argparse.ArgumentParser, seed_help: str) -> None:

@@ -162,4 +162,3 @@ def add_parser(sub) -> None:
     m.add_argument("--overlays", metavar="DIR", help="also write a picture of each result there")
     _add_tsm_profile(m)
     m.set_defaults(func=cmd_tsm)
-

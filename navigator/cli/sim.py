@@ -167,4 +167,3 @@ def add_parser(sub) -> None:
     from navigator.cli import robot
 
     robot.add_parsers(simsub)
-

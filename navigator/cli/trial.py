@@ -76,7 +76,6 @@ def add_parser(sub) -> None:
     tr.set_defaults(func=cmd_trial)
 
 
-
 def format_table(s: dict) -> str:
     def f(v, unit="", nd=1):
         return "-" if v is None else f"{v:.{nd}f}{unit}"

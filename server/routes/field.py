@@ -7,7 +7,7 @@ from __future__ import annotations
 from fastapi import APIRouter, HTTPException, Request
 
 from navigator.evaluate.metrics import ROW_DONE
-from navigator.presentation import palette
+from navigator.presentation import field_map, palette
 from navigator.robot.robot import HEXMAN
 from navigator.runtime import NavigatorConfig
 from server import deps
@@ -39,6 +39,7 @@ async def get_config(
         "max_angular": settings.max_angular,
         "viser_url": f"http://{host}:{views.scene.port}" if views.scene is not None else None,
         "rerun_url": rerun_url,
+        "rerun_viewer_url": f"http://{host}:{views.rerun_web_port}/" if views.rerun_web_port else None,  # for a past run's .rrd
         "teleop_timeout_s": hello.get("teleop_timeout_s", NavigatorConfig().teleop_timeout),
         "robot": {"length": robot["length"], "width": robot["width"]},
         "colours": palette(),
@@ -61,14 +62,7 @@ async def get_field(sup: deps.SupervisorDep) -> dict:
         raise HTTPException(status_code=404, detail="no field map: the robot is in a real field")
     from navigator.robot.sim.field import FieldConfig, generate_field
 
-    f = generate_field(FieldConfig(**hello["field"]), hello["seed"])
-    rows = []
-    for i in range(f.rows):
-        a, b = f.row_extent(i)
-        rows.append([[round(a, 3), round(float(f.row_y(i, a)), 3)], [round(b, 3), round(float(f.row_y(i, b)), 3)]])
-    c = f.config
-    spans = {"row_spacing": c.row_spacing, "row_length": c.row_length, "headland": c.headland, "verge": c.verge}
-    return {"rows": rows, **spans, "name": c.name}
+    return field_map(generate_field(FieldConfig(**hello["field"]), hello["seed"]))
 
 
 @router.get("/api/track")

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, HTTPException
+from fastapi import APIRouter, Depends, HTTPException
 from fastapi.responses import FileResponse
 
 from server import deps
-from server.schemas import ErrorDetail
+from server.schemas import ErrorDetail, ValidationErrorBody
 
 router = APIRouter()
 
@@ -29,3 +29,41 @@ async def recording(run_id: str, store: deps.StoreDep):
     if path is None:
         raise HTTPException(status_code=404, detail="no such recording")
     return FileResponse(path, media_type="application/octet-stream", filename=f"rownav-{run_id}.rrd")
+
+
+@router.get("/runs/{run_id}", include_in_schema=False)
+async def run_page(run_id: str, store: deps.StoreDep) -> FileResponse:
+    """The review page of one run (it reads /api/runs/{run_id})."""
+    if store.folder(run_id) is None:
+        raise HTTPException(status_code=404, detail="no such run")
+    return FileResponse(deps.WEB / "run.html", media_type="text/html", headers={"Cache-Control": "no-store"})
+
+
+@router.get("/api/runs/{run_id}", responses={404: {"model": ErrorDetail, "description": "no such run"}})
+async def get_run(run_id: str, store: deps.StoreDep) -> dict:
+    """A run's summary, events, interventions and warnings, with its track, plotted errors and field map."""
+    run = store.run(run_id)
+    if run is None:
+        raise HTTPException(status_code=404, detail="no such run")
+    return run
+
+
+@router.delete(
+    "/api/runs/{run_id}",
+    dependencies=[Depends(deps.authorised)],
+    responses={
+        401: {"model": ErrorDetail, "description": "missing or wrong token"},
+        404: {"model": ErrorDetail, "description": "no such run"},
+        409: {"model": ErrorDetail, "description": "the run is under way"},
+        422: {"model": ValidationErrorBody, "description": "an invalid header"},
+    },
+)
+async def delete_run(run_id: str, store: deps.StoreDep, sup: deps.SupervisorDep) -> dict:
+    """Delete a past run and its recording (the operator's token needed); never the run under way."""
+    run = store.run(run_id)
+    if run is None:
+        raise HTTPException(status_code=404, detail="no such run")
+    if run.get("outcome") == "running" or sup.snap.recording == run_id:
+        raise HTTPException(status_code=409, detail="the run is under way: stop it first")
+    store.delete(run_id)
+    return {"deleted": run_id}

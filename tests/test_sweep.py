@@ -1,0 +1,113 @@
+"""Sweeps (issue 21): the figures many trials give together, and `rownav sweep` on a local Ray
+(2 CPUs, loopback only): complete CSV and JSON, a resumed sweep that runs nothing again, and a
+trial that cannot run reported, not fatal."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+
+import pytest
+
+from navigator.sweep import SweepError, TrialTask, aggregate, parse_corners, parse_seeds, percentile, plan, write_csv
+
+
+def test_seeds_and_corners_are_parsed_and_bad_ones_refused():
+    assert parse_seeds("0-3,7,2") == [0, 1, 2, 3, 7]
+    assert parse_seeds("5") == [5]
+    for bad in ("3-1", "x", "", "-2"):
+        with pytest.raises(SweepError):
+            parse_seeds(bad)
+    assert parse_corners("all") == ["S1", "S2", "S3", "S4"] and parse_corners("s2,S1") == ["S2", "S1"]
+    with pytest.raises(SweepError):
+        parse_corners("S5")
+    with pytest.raises(SweepError, match="not built yet"):
+        plan(["tiny"], [0], ["S1"], look="real")
+    assert [t.key for t in plan(["tiny", "scripts/fields/wide-long.toml"], [0], ["S1"])] == ["tiny-s0-S1", "wide-long-s0-S1"]
+
+
+def row(field, seed, corner, cov, switches=4, ok_pct=100.0, damage=0, failures=(), error=None):
+    return {
+        "key": TrialTask(field, seed, corner).key,
+        "field": field,
+        "seed": seed,
+        "corner": corner,
+        "coverage_pct": cov,
+        "switches": switches,
+        "switch_success_pct": ok_pct,
+        "crop_damage": damage,
+        "failures": [{"corner": corner, "row": 2, "cause": c} for c in failures],
+        "outcomes": {corner: {"outcome": "done", "cause": "field complete"}},
+        "error": error,
+    }
+
+
+def test_the_figures_together_group_failures_by_cause():
+    rows = [row("gappy", s, "S1", 100.0) for s in range(18)]
+    rows += [row("gappy", 18, "S1", 75.0, ok_pct=75.0, failures=["skipped to row 4 instead of row 3"])]
+    rows += [row("gappy", 19, "S2", 75.0, ok_pct=75.0, failures=["skipped to row 4 instead of row 3"], damage=3)]
+    rows += [row("narrow", 0, "S1", None, switches=0, error="field 'narrow': row spacing 0.30 m is too narrow")]
+    s = aggregate(rows)
+    g = s["gappy"]
+    assert g["trials"] == 20 and g["coverage_mean_pct"] == 97.5 and g["coverage_min_pct"] == 75.0
+    assert g["share_at_100_pct"] == 90.0 and g["coverage_p5_pct"] == pytest.approx(percentile([100.0] * 18 + [75.0] * 2, 5))
+    assert g["switches"] == 80 and g["switch_success_pct"] == 97.5
+    assert g["crop_damage"] == 3 and g["trials_with_damage"] == 1
+    causes = {f["cause"]: f["trials"] for f in g["failures"]}
+    assert causes["skipped to row 4 instead of row 3"] == ["gappy-s18-S1", "gappy-s19-S2"] and causes["crop damage"] == ["gappy-s19-S2"]
+    n = s["narrow"]
+    assert n["trials"] == 1 and n["trials_run"] == 0 and n["coverage_mean_pct"] is None
+    assert n["failures"][0]["cause"].startswith("could not run: field 'narrow'")
+
+
+def test_the_csv_has_a_row_per_trial_with_the_trial_keys(tmp_path):
+    rows = [row("tiny", 0, "S1", 100.0), row("tiny", 1, "S1", 50.0, failures=["x"])]
+    write_csv(rows, tmp_path / "sweep.csv")
+    got = list(csv.DictReader((tmp_path / "sweep.csv").open()))
+    assert [r["key"] for r in got] == ["tiny-s0-S1", "tiny-s1-S1"]
+    assert {"coverage_pct", "switch_success_pct", "crop_damage", "xte_median_cm", "outcomes", "failures", "corner", "error"} <= set(got[0])
+    assert json.loads(got[1]["failures"])[0]["cause"] == "x"
+
+
+@pytest.fixture(scope="module")
+def ray_sweep(tmp_path_factory):
+    pytest.importorskip("ray", reason="the sweep runs on Ray (pip install 'ray>=2.40')")
+    from navigator.cli import main
+
+    out = tmp_path_factory.mktemp("sweep")
+    narrow = out.parent / "narrow.toml"
+    narrow.write_text('name = "narrow"\nrow_spacing = 0.30\nrows = 4\n')
+    os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
+    argv = ["sweep", "--fields", f"tiny,{narrow}", "--seeds", "0-1", "--corners", "S1,S2", "--cpus", "2", "--out", str(out), "--quiet"]
+    assert main(argv) == 0
+    return out, argv
+
+
+def test_a_sweep_on_local_ray_writes_every_trial(ray_sweep):
+    out, _ = ray_sweep
+    rows = list(csv.DictReader((out / "sweep.csv").open()))
+    assert sorted(r["key"] for r in rows) == sorted(f"{f}-s{s}-{c}" for f in ("tiny", "narrow") for s in (0, 1) for c in ("S1", "S2"))
+    doc = json.loads((out / "sweep.json").read_text())
+    assert doc["trials"] == 8 and doc["ran"] == 8 and doc["resumed"] == 0
+    tiny = doc["fields"]["tiny"]
+    assert tiny["trials"] == tiny["trials_run"] == 4 and tiny["coverage_mean_pct"] is not None and tiny["seeds"] == [0, 1]
+    assert {"coverage_min_pct", "coverage_p5_pct", "share_at_100_pct", "switch_success_pct", "crop_damage", "failures"} <= set(tiny)
+    narrow = doc["fields"]["narrow"]  # the robot does not fit: reported per trial, the sweep went on
+    assert narrow["trials_run"] == 0 and "too narrow" in narrow["failures"][0]["cause"] and len(narrow["failures"][0]["trials"]) == 4
+    assert (out / "sweep.png").stat().st_size > 1000
+    for r in rows:  # a trial below 100 % keeps its trajectory plot; a clean one only its summary
+        files = {p.name for p in (out / "trials" / r["key"]).iterdir()}
+        short = r["error"] or float(r["coverage_pct"]) < 100
+        assert ("trajectories.png" in files) == bool(short and not r["error"]), (r["key"], files)
+
+
+def test_a_resumed_sweep_runs_nothing_again(ray_sweep):
+    from navigator.cli import main
+
+    out, argv = ray_sweep
+    stamps = {p: p.stat().st_mtime_ns for p in (out / "trials").glob("*/trial.json")}
+    assert main(argv) == 0
+    doc = json.loads((out / "sweep.json").read_text())
+    assert doc["ran"] == 0 and doc["resumed"] == 8
+    assert {p: p.stat().st_mtime_ns for p in (out / "trials").glob("*/trial.json")} == stamps
