@@ -15,9 +15,11 @@ import time
 from contextlib import asynccontextmanager
 
 from fastapi import FastAPI, Request
+from fastapi.exception_handlers import http_exception_handler
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from server import deps
 from server.deps import ServeSettings, Views
@@ -90,6 +92,18 @@ async def _start_scene(sup: Supervisor, settings: ServeSettings, views: Views, s
         views.scene_error = str(exc)
 
 
+def documented_methods(app: FastAPI, path: str) -> list[str]:
+    """The methods the OpenAPI schema lists for a concrete path (``/api/runs/x`` matches
+    ``/api/runs/{run_id}``: a ``{...}`` segment matches any one segment)."""
+    parts = path.split("/")
+    out: set[str] = set()
+    for template, ops in app.openapi().get("paths", {}).items():
+        tparts = template.split("/")
+        if len(tparts) == len(parts) and all(t == p or (t.startswith("{") and t.endswith("}") and p) for t, p in zip(tparts, parts)):
+            out |= {m.upper() for m in ops if m in ("get", "put", "post", "delete", "patch", "head", "options")}
+    return sorted(out)
+
+
 def create_app(settings: ServeSettings, supervisor: Supervisor | None = None, scene_factory=None) -> FastAPI:
     store = RunStore(settings.data)
     sup = supervisor or _supervisor(settings, store)
@@ -122,6 +136,17 @@ def create_app(settings: ServeSettings, supervisor: Supervisor | None = None, sc
     app.add_middleware(Guards)
     app.state.supervisor, app.state.settings, app.state.store, app.state.views = sup, settings, store, views
     app.state.closing = threading.Event()  # set at shutdown: the streams end
+
+    @app.exception_handler(StarletteHTTPException)
+    async def http_error(request: Request, exc: StarletteHTTPException):
+        """A 405's ``Allow`` lists every method the schema documents for the path: Starlette names
+        only those of the first route that matched it (GET of /api/runs/{id}, not its DELETE)."""
+        if exc.status_code == 405:
+            methods = documented_methods(app, request.url.path)
+            if methods:
+                headers = {**(exc.headers or {}), "Allow": ", ".join(methods)}
+                return JSONResponse({"detail": exc.detail}, status_code=405, headers=headers)
+        return await http_exception_handler(request, exc)
 
     @app.exception_handler(RequestValidationError)
     async def invalid_request(request: Request, exc: RequestValidationError) -> JSONResponse:

@@ -15,7 +15,7 @@ LAYERS = [  # lowest first; a module may import its own layer and those below
     r"behaviour",
     r"runtime|modes|reporting|presentation|record|sensor_guard",
     r"session|evaluate|replay",
-    r"trial",
+    r"trial|sweep",
 ]
 
 
