@@ -4,20 +4,13 @@ drives while held and stops on release, the e-stop latches."""
 
 from __future__ import annotations
 
-import os
-import shutil
 import time
 
 import pytest
 
-from tests.serverutil import Server, wait_for
+from tests.serverutil import Server, chromium, wait_for
 
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-
-if CHROMIUM is None:
-    if os.environ.get("CI"):
-        raise RuntimeError("CI needs Debian's chromium for the browser tests (.ci/run installs it)")
-    pytest.skip("needs Debian's chromium (apt-get install chromium) for the browser tests", allow_module_level=True)
+CHROMIUM = chromium()
 
 playwright_api = pytest.importorskip("playwright.sync_api")
 

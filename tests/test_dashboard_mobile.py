@@ -4,18 +4,11 @@ scrolling, a stale camera said so, and no console errors (there was a 404)."""
 
 from __future__ import annotations
 
-import os
-import shutil
-
 import pytest
 
-from tests.serverutil import Server
+from tests.serverutil import Server, chromium
 
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-if CHROMIUM is None:
-    if os.environ.get("CI"):
-        raise RuntimeError("CI needs Debian's chromium for the browser tests (.ci/run installs it)")
-    pytest.skip("needs Debian's chromium (apt-get install chromium) for the browser tests", allow_module_level=True)
+CHROMIUM = chromium()
 
 playwright_api = pytest.importorskip("playwright.sync_api")
 
