@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from fastapi import APIRouter, Depends, HTTPException
-from fastapi.responses import FileResponse
+from fastapi.responses import FileResponse, StreamingResponse
 
 from server import deps
 from server.schemas import ErrorDetail, ValidationErrorBody
@@ -25,10 +25,26 @@ async def recordings(store: deps.StoreDep) -> list[dict]:
     },
 )
 async def recording(run_id: str, store: deps.StoreDep):
+    """The recording as it is now: a run under way keeps writing its file, so exactly the bytes
+    there when asked are sent (a file that grew between its size and its reading broke the
+    response's Content-Length)."""
     path = store.recording(run_id)
     if path is None:
         raise HTTPException(status_code=404, detail="no such recording")
-    return FileResponse(path, media_type="application/octet-stream", filename=f"rownav-{run_id}.rrd")
+    size = path.stat().st_size
+
+    def snapshot():
+        left = size
+        with path.open("rb") as f:
+            while left > 0:
+                chunk = f.read(min(left, 1 << 20))
+                if not chunk:
+                    return
+                left -= len(chunk)
+                yield chunk
+
+    headers = {"Content-Length": str(size), "Content-Disposition": f'attachment; filename="rownav-{run_id}.rrd"'}
+    return StreamingResponse(snapshot(), media_type="application/octet-stream", headers=headers)
 
 
 @router.get("/runs/{run_id}", include_in_schema=False)
