@@ -46,12 +46,15 @@ def palette() -> dict[str, dict[str, str]]:
 
 
 def field_map(f) -> dict:
-    """A field as the dashboard and the review page draw it: each row's end points (metres, in
-    the field's frame) and the spans around them."""
-    rows = []
-    for i in range(f.rows):
-        a, b = f.row_extent(i)
-        rows.append([[round(a, 3), round(float(f.row_y(i, a)), 3)], [round(b, 3), round(float(f.row_y(i, b)), 3)]])
+    """A field as the dashboard and the review page draw it: each sown row's end points (metres,
+    in the field's frame) with its index in the field (``row_ids``), the unsown rows' lines
+    (``tramlines``) and the spans around them."""
     c = f.config
+
+    def ends(i: int, a: float, b: float) -> list[list[float]]:
+        return [[round(a, 3), round(float(f.row_y(i, a)), 3)], [round(b, 3), round(float(f.row_y(i, b)), 3)]]
+
+    rows = [ends(i, *f.row_extent(i)) for i in f.sown_rows]
+    tramlines = [ends(i, 0.0, c.row_length) for i in range(f.rows) if not f.sown[i]]
     spans = {"row_spacing": c.row_spacing, "row_length": c.row_length, "headland": c.headland, "verge": c.verge}
-    return {"rows": rows, **spans, "name": c.name}
+    return {"rows": rows, "row_ids": f.sown_rows, "tramlines": tramlines, **spans, "name": c.name}

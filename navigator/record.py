@@ -82,7 +82,7 @@ def field_strips(field) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """Row centre lines and the field's outline (headland and verge edges) as 3D strips."""
     c = field.config
     rows = []
-    for i in range(field.rows):
+    for i in field.sown_rows:
         x0, x1 = field.row_extent(i)
         xs = np.linspace(x0, x1, max(2, int((x1 - x0) / 0.25) + 1))
         rows.append(np.stack([xs, field.row_y(i, xs), np.zeros_like(xs)], axis=1))

@@ -137,7 +137,7 @@ def run_corner(opts: TrialOptions, corner: str) -> CornerRecord:
         opts.field, opts.seed, corner, opts.camera, opts.fps, opts.direction, opts.rows, recorder=recorder if rrd else None
     )
     nav, world, cfg = session.navigator, session.world, session.field.config
-    watch = CornerWatch(corner, cfg.rows)
+    watch = CornerWatch(corner, len(cfg.sown()))
     max_t = opts.max_sim_time or cfg.rows * (cfg.row_length / 0.3 * 2.0 + 60.0) + 60.0
     wall0 = time.perf_counter()
     nav.submit(Start(source="trial"))

@@ -150,7 +150,7 @@ class RunRecorder:
         field = field_map(self.field) if self.field is not None else None
         rows_done = None
         if field is not None and skipped_rows is not None:
-            rows_done = [i not in set(skipped_rows) for i in range(len(field["rows"]))]
+            rows_done = [i not in set(skipped_rows) for i in field["row_ids"]]
         return {
             "track": track,
             "track_t": [round(t, 2) for t in self.log["t"][::k]],

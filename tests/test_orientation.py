@@ -1,6 +1,7 @@
 import math
 
 import numpy as np
+import pytest
 
 from navigator.perception.orientation import is_last_row, turning_direction
 from navigator.perception.triangle_scan import triangle_scan
@@ -142,3 +143,42 @@ def test_the_central_rows_own_bent_pixels_are_not_a_neighbour():
     left_over = (band_only[right_of_line] >= 0.5).sum(), (whole[right_of_line] >= 0.5).sum()
     assert left_over[0] > 1000 and left_over[1] < 0.1 * left_over[0]  # what stays are the plant's tips
     assert turning_direction(mask, line).turn == "left"
+
+
+# -- tramlines: a bare strip beside the row is not the field's edge ----------------------------------------
+
+SPACING_PX = 290.0  # at the image's bottom row
+
+
+def _tramline_frame(unsown: int, canopy: bool):
+    """Rows every SPACING_PX from a vanishing point, the central one at x=256; on the right,
+    ``unsown`` rows are missing (a tramline's bare strip, 1-2 spacings of soil beyond the
+    central row's neighbour line) and the rows resume beyond it. With ``canopy`` the crop
+    beyond the strip has closed over the soil between its rows (dense green)."""
+    import cv2
+
+    left = (256.0 - 2 * SPACING_PX, 256.0 - SPACING_PX)
+    right = tuple(256.0 + k * SPACING_PX for k in range(unsown + 1, unsown + 4))
+    mask = perspective_rows(vp=VP, bottoms=(*left, 256.0, *right))
+    rgb = np.full((512, 512, 3), (110, 90, 75), np.uint8)
+    if canopy:
+        b = 256.0 + (unsown + 0.5) * SPACING_PX  # half a spacing short of the first row beyond the strip
+        poly = np.array([[x_on_line(VP, b, 0.0), 0], [511, 0], [511, 511], [b, 511]], np.int32)
+        cv2.fillPoly(rgb, [poly], (60, 140, 40))
+    return rgb, mask
+
+
+@pytest.mark.parametrize("unsown", [1, 2])
+@pytest.mark.parametrize("canopy", [False, True])
+def test_rows_beyond_a_bare_strip_are_not_the_field_edge(unsown, canopy):
+    rgb, mask = _tramline_frame(unsown, canopy)
+    line = triangle_scan(mask)
+    d = turning_direction(mask, line, rgb=rgb)
+    assert d.turn == "none", d
+    assert d.peak_right > 0  # the rows beyond the strip were counted
+
+
+def test_a_true_edge_with_a_verge_is_still_the_edge():
+    rgb, mask = _field_frame(grass_left=True)
+    d = turning_direction(mask, triangle_scan(mask), rgb=rgb)
+    assert d.edge_side == "left"

@@ -1,5 +1,6 @@
 // rownav operator dashboard: live state over a WebSocket, the camera as MJPEG, controls over
 // the token-protected API. Plain ES module, no build step.
+import { drawTramlines } from "/web/fieldmap.js";
 
 const $ = (id) => document.getElementById(id);
 const state = { last: null, field: null, track: [], timeline: [], plots: [], config: null, teleop: null, manualMine: false };
@@ -311,6 +312,7 @@ function drawMap() {
   g.strokeStyle = "#c8b48c"; g.setLineDash([4, 4]);
   for (const x of [0, f.row_length]) { g.beginPath(); g.moveTo(X(x), Y(y0)); g.lineTo(X(x), Y(y1)); g.stroke(); }
   g.setLineDash([]);
+  drawTramlines(g, f, X, Y);
   const done = rowsDone(f);
   f.rows.forEach((r, i) => {
     g.strokeStyle = done[i] ? "#2e8b57" : "#a9c9a9"; g.lineWidth = done[i] ? 3 : 1.5;

@@ -1,5 +1,6 @@
 // rownav run review: one past run from /api/runs/{id}: its outcome, figures, interventions,
 // trajectory over the field, plotted errors and event timeline. Plain ES module, no build step.
+import { drawTramlines } from "/web/fieldmap.js";
 const $ = (id) => document.getElementById(id);
 const runId = decodeURIComponent(location.pathname.split("/").filter(Boolean).pop() || "");
 const view = { run: null, cursor: null };
@@ -76,6 +77,7 @@ function drawMap() {
   const X = (x) => 10 + (x - xs[0]) * sc, Y = (y) => H - 10 - (y - ys[0]) * sc;
   if (f) {
     g.fillStyle = "#efe9dc"; g.fillRect(X(xs[0]), Y(ys[1]), (xs[1] - xs[0]) * sc, (ys[1] - ys[0]) * sc);
+    drawTramlines(g, f, X, Y);
     f.rows.forEach((r, i) => {
       const done = rv.rows_done && rv.rows_done[i];
       g.strokeStyle = done ? "#2e8b57" : "#a9c9a9"; g.lineWidth = done ? 3 : 1.5;

@@ -232,8 +232,9 @@ class FieldNavigator:
         c, idx = self.config, self.status.row_index
         if c.rows is not None:
             return idx >= c.rows - 1
-        # the first row starts at an edge and turns away from it; later, the edge on the turn side
-        return idx > 0 and self.following.turn_vote.edge_on(side)
+        # the first row starts at an edge and turns away from it; later, the edge on the turn side,
+        # unless rows were seen beyond a bare strip there (a tramline, not the field's edge)
+        return idx > 0 and self.following.turn_vote.edge_on(side) and (self.beside.next_row_across(side) or 1) < 2
 
     def _start_switch(self, pose, frame, det, view: RowView | None, end_along: float, heading: float, line: Line2D | None, events):
         st, c = self.status, self.config
@@ -253,6 +254,13 @@ class FieldNavigator:
         finish = self._is_last_row(side)
         if finish and c.rows is None:
             events.extend(last_row_evidence(st.row_index, side, self.following.turn_vote, self.beside, c.beyond_last_share))
+        rows_across = 1 if finish else self.beside.rows_to_next(side)
+        if c.rows is None and not finish and st.row_index > 0 and self.following.turn_vote.edge_on(side):
+            beyond = f"a row {rows_across} spacings across beyond a bare strip"
+            events.append(Event(f"O_F saw the field edge on the {side}, but {beyond}: not the last row"))
+        elif rows_across > 1:
+            beyond = f"a row {rows_across} spacings across"
+            events.append(Event(f"no row beside this one on the {side}, {beyond}: an unsown row (tramline) to cross"))
         if self.row_length is None:
             self.row_length = st.row_length = end_along
         # along-row coordinates of the switch are measured from the row-line point nearest the start line
@@ -273,6 +281,7 @@ class FieldNavigator:
             spacing=spacing,
             reference=reference,
             cross_scale=self.switching.cross_scale(),
+            rows_across=rows_across,
         )
         self.switching.begin(plan)
         dist = end_along - self._along(pose, heading)

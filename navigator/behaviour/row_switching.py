@@ -112,6 +112,12 @@ class SwitchPlan:
     reference: bool = True  # a reference image of the row's end was saved (B watches the similarity drop)
     spacing: float | None = None  # row spacing seen from inside the rows: a d_r far from it is the row beyond a gap
     cross_scale: float = 1.0  # E drives d_r * this on odometry: the wheels' slip on the headland, learnt from earlier switches
+    rows_across: int = 1  # the next sown row lies this many spacings across (more beyond a tramline's unsown rows)
+
+    @property
+    def expected_dr(self) -> float | None:
+        """The distance to the next row the rows beside this one suggest (None: spacing unknown)."""
+        return None if self.spacing is None else self.rows_across * self.spacing
 
     @property
     def row_line(self) -> Line2D:
@@ -280,19 +286,23 @@ class RowSwitcher:
         if inp.reentry is not None:
             self._a_frames += 1
             d_r = self.sign * self.row_line.lateral(inp.reentry)
-            spacing = self.plan.spacing
-            if not c.dr_range[0] <= d_r <= c.dr_range[1]:
+            spacing, expected, k = self.plan.spacing, self.plan.expected_dr, self.plan.rows_across
+            if not c.dr_range[0] <= d_r <= c.dr_range[1] * k:
                 event = f"re-entry point rejected: d_r {d_r:.2f} m out of range"
-            elif spacing is not None and abs(d_r - spacing) > c.dr_spacing_tolerance * spacing:
+            elif expected is not None and abs(d_r - expected) > c.dr_spacing_tolerance * spacing:
                 # the next row's end lies in a gap: R was found on the row beyond it (or on weeds)
-                event = f"re-entry point rejected: d_r {d_r:.2f} m, the rows are {spacing:.2f} m apart"
+                apart = f"the rows are {spacing:.2f} m apart" + (f", the next sown row {k} rows across" if k > 1 else "")
+                event = f"re-entry point rejected: d_r {d_r:.2f} m, {apart}"
             else:
                 self.d_r, self.reentry_point = d_r, inp.reentry
                 event = f"re-entry point found: d_r {d_r:.2f} m"
         else:
             self._a_frames += 1
         if self.d_r is None and self._a_frames >= c.reentry_frames:
-            if self.plan.fallback_dr is not None:
+            if self.plan.rows_across > 1 and self.plan.expected_dr is not None:
+                self.d_r = self.plan.expected_dr
+                event = f"re-entry point not found: d_r {self.d_r:.2f} m, {self.plan.rows_across} row spacings across an unsown row"
+            elif self.plan.fallback_dr is not None:
                 self.d_r = self.plan.fallback_dr
                 event = f"re-entry point not found: d_r {self.d_r:.2f} m from earlier rows"
             elif self.plan.spacing is not None:
@@ -403,7 +413,8 @@ def planned_path(sw: RowSwitcher, pose: Pose2D) -> list[tuple[float, float]]:
     if not sw.active:
         return []
     S, line = RowSwitchState, sw.row_line
-    d_r = sw.d_r if sw.d_r is not None else (sw.plan.fallback_dr or sw.plan.spacing)
+    guess = sw.plan.expected_dr if sw.plan.rows_across > 1 else (sw.plan.fallback_dr or sw.plan.spacing)
+    d_r = sw.d_r if sw.d_r is not None else guess
     here = (pose.x, pose.y)
     exit_point = line.at(sw.exit_along)
     if sw.plan.finish:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from navigator.events import Event, OperatorWarning
-from navigator.perception.spacing import neighbour_masses, spacing_from_histogram
+from navigator.perception.spacing import masses_across, neighbour_masses, spacing_from_histogram
 
 
 def opposite(side: str) -> str:
@@ -50,11 +50,14 @@ class TurnVote:
 
 class RowsBeside:
     """The lateral histograms of the rows seen beside the rows followed: summed over the field,
-    they give the row spacing; summed over one row, they show a row beyond it."""
+    they give the row spacing; summed over one row, they show a row beyond it, and where the
+    next row lies: one spacing across, or beyond a bare strip (a tramline's unsown rows)."""
 
-    def __init__(self) -> None:
+    def __init__(self, empty_share: float = 0.25, present_share: float = 0.3) -> None:
         self.field: np.ndarray | None = None
         self.row: np.ndarray | None = None
+        self.empty_share = empty_share  # a line with less than this share of the central row's pixels holds no row
+        self.present_share = present_share  # one with at least this share holds a row
 
     def new_row(self) -> None:
         self.row = None
@@ -67,6 +70,27 @@ class RowsBeside:
     def spacing(self) -> float | None:
         """The row spacing seen beside the rows followed so far (m), or None."""
         return None if self.field is None else spacing_from_histogram(self.field)
+
+    def next_row_across(self, side: str) -> int | None:
+        """How many spacings across on ``side`` the nearest row seen beside this row lies (1, or
+        2 or 3 beyond a bare strip), or None: none seen there (or the spacing is unknown)."""
+        spacing = self.spacing
+        if self.row is None or spacing is None:
+            return None
+        central, across = masses_across(self.row, spacing, side)
+        if central <= 0:
+            return None
+        for k, mass in enumerate(across, start=1):
+            if mass >= self.present_share * central:
+                return k
+            if mass >= self.empty_share * central:
+                return None  # a row half seen, then nothing certain beyond: not a bare strip
+        return None
+
+    def rows_to_next(self, side: str) -> int:
+        """Spacings to the next row on ``side`` for a switch: more than one only where this row
+        saw an empty line beside it and a row beyond it (an unsown row), else one."""
+        return self.next_row_across(side) or 1
 
     def masses(self, side: str) -> tuple[float, float] | None:
         """This row's neighbour mass on ``side`` and on the other side (None: spacing unknown)."""

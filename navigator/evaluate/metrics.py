@@ -150,8 +150,10 @@ def row_traversals(
     return out
 
 
-def coverage_summary(traversals_per_row: list[list[Traversal]]) -> dict:
+def coverage_summary(traversals_per_row: list[list[Traversal]], row_ids: list[int] | None = None) -> dict:
+    """Rows covered among the rows given (their field indices in ``row_ids``: the sown rows)."""
     rows_total = len(traversals_per_row)
+    ids = list(range(rows_total)) if row_ids is None else row_ids
     full = [sum(1 for t in ts if t.full) for ts in traversals_per_row]
     traversed = sum(1 for n in full if n >= 1)
     extra = sum(max(0, n - 1) for n in full)
@@ -160,8 +162,8 @@ def coverage_summary(traversals_per_row: list[list[Traversal]]) -> dict:
         "rows_traversed": traversed,
         "coverage_pct": 100.0 * traversed / rows_total if rows_total else 0.0,
         "overlap_pct": 100.0 * extra / rows_total if rows_total else 0.0,
-        "skipped_rows": [i for i, n in enumerate(full) if n == 0],
-        "overlapped_rows": [i for i, n in enumerate(full) if n > 1],
+        "skipped_rows": [i for i, n in zip(ids, full) if n == 0],
+        "overlapped_rows": [i for i, n in zip(ids, full) if n > 1],
     }
 
 

@@ -25,6 +25,9 @@ def plot_trial(f, records: list[CornerRecord], path: Path, title: str) -> None:
     plants = f.plant_positions()
     ax.scatter(plants[:, 0], plants[:, 1], s=3, c="#3c8c3c", alpha=0.6, linewidths=0, label="plants")
     for i in range(f.rows):
+        if not f.sown[i]:  # a tramline: the tyre track where the row would be
+            ax.plot([0.0, cfg.row_length], [float(f.row_y(i, 0.0))] * 2, color="#8a6d4a", lw=0.8, ls=":", zorder=1)
+            continue
         p = row_polyline(f, i)
         ax.plot(p[:, 0], p[:, 1], color="#9fd49f", lw=0.6, zorder=1)
     ax.axvline(0.0, color="#b08c60", lw=0.8, ls="--")

@@ -73,7 +73,7 @@ def row_polyline(f, i: int) -> np.ndarray:
 def _in_row_errors(f, traj: np.ndarray):
     cfg = f.config
     per_row, xte_all, head_all, rows_detail = [], [], [], []
-    for i in range(f.rows):
+    for i in f.sown_rows:  # an unsown row (a tramline) is not a row to cover
         poly = row_polyline(f, i)
         ts = row_traversals(traj, poly, i, ROW_DONE.corridor(cfg.row_spacing))
         per_row.append(ts)
@@ -112,7 +112,10 @@ def _switch_outcomes(f, log: dict, switches: list[dict], robot_length: float, c_
         direction = 0.0 if forward else math.pi
         side = sw["side"] or "left"
         left_is_up = forward  # heading +x: left is +y
-        j = i + (1 if (side == "left") == left_is_up else -1)
+        step = 1 if (side == "left") == left_is_up else -1
+        j = i + step
+        while 0 < j < f.rows - 1 and not f.sown[j]:  # across a tramline's unsown rows
+            j += step
         spacing = abs(float(f.row_y(min(max(j, 0), f.rows - 1), x_end)) - float(f.row_y(i, x_end))) or cfg.row_spacing
         poses = {k: tuple(v) for k, v in sw["poses"].items()}
         e = switch_transition_errors(poses, direction, (x_end, float(f.row_y(i, x_end))), side, spacing, robot_length, c_distance)
@@ -140,7 +143,7 @@ def evaluate_track(log: dict, switches: list[dict], f, robot_length: float, c_di
     per_row, xte_all, head_all, rows_detail = _in_row_errors(f, traj)
     errors, outcomes = _switch_outcomes(f, log, switches, robot_length, c_distance)
     return CornerEvaluation(
-        coverage=coverage_summary(per_row),
+        coverage=coverage_summary(per_row, f.sown_rows),
         rows=rows_detail,
         xte=np.concatenate(xte_all) if xte_all else np.zeros(0),
         heading=np.concatenate(head_all) if head_all else np.zeros(0),

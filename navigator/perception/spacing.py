@@ -80,6 +80,17 @@ def spacing_from_histogram(hist: np.ndarray, lo: float = 0.3, hi: float = 1.5, m
     return float(np.average(pts, weights=wts)) if wts.sum() > 0 else s
 
 
+def masses_across(hist: np.ndarray, spacing: float, side: str, max_k: int = 3, window: float = 0.25) -> tuple[float, list[float]]:
+    """The central row's mass and, on ``side``, the row pixels within ``window`` * spacing of
+    the lines 1, 2, ... ``max_k`` spacings across (as far as the histogram reaches)."""
+    x = -EXTENT_M + BIN_M * (np.arange(len(hist)) + 0.5)
+    sign = 1.0 if side == "left" else -1.0
+    w = window * spacing
+    central = float(hist[np.abs(x) <= 0.1].sum())
+    ks = [k for k in range(1, max_k + 1) if k * spacing + w <= EXTENT_M]
+    return central, [float(hist[np.abs(x - sign * k * spacing) <= w].sum()) for k in ks]
+
+
 def neighbour_masses(hist: np.ndarray, spacing: float, window: float = 0.25) -> tuple[float, float]:
     """Row pixels of a lateral histogram within ``window`` * spacing of the neighbouring row
     lines, (left, right): how much of each neighbour was seen."""

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import tomllib
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 PRESET_DIR = Path(__file__).parent / "presets"
 
@@ -64,6 +64,32 @@ class FieldConfig(BaseModel):
     illumination: IlluminationConfig = IlluminationConfig()
     uneven_headland: Variation = Variation()
     irregular_spacing: Variation = Variation()
+    unsown_rows: list[int] = Field(default_factory=list, description="rows (0-based) left unsown, e.g. for the sprayer's wheels")
+    tramline_every: int | None = Field(None, ge=3, description="a tramline every N rows: rows N-1, 2N-1, ... unsown, with tyre tracks")
+    tramline_unsown: int = Field(1, ge=1, le=2, description="rows left unsown side by side at each tramline")
+
+    @model_validator(mode="after")
+    def _unsown_inside(self) -> FieldConfig:
+        bad = [i for i in self.unsown_rows if not 0 < i < self.rows - 1]
+        if bad:
+            raise ValueError(f"unsown_rows {bad}: only rows inside the field (1 to {self.rows - 2}) can be left unsown")
+        if self.rows - len(self.unsown()) < 2:
+            raise ValueError("a field needs at least two sown rows")
+        return self
+
+    def unsown(self) -> list[int]:
+        """The rows left unsown (0-based, sorted): the given ones and the tramlines'; the
+        outermost rows are always sown (an unsown outer row is a narrower field)."""
+        rows = set(self.unsown_rows)
+        if self.tramline_every:
+            for first in range(self.tramline_every - 1, self.rows - 1, self.tramline_every):
+                rows.update(i for i in range(first, first + self.tramline_unsown) if 0 < i < self.rows - 1)
+        return sorted(rows)
+
+    def sown(self) -> list[int]:
+        """The rows sown (0-based, sorted): the ones a field run must cover."""
+        skip = set(self.unsown())
+        return [i for i in range(self.rows) if i not in skip]
 
     @property
     def width(self) -> float:
@@ -120,6 +146,7 @@ class Field:
     curve_phase: float
     tramline_rows: np.ndarray  # row indices beside which tyre tracks run
     weed_density: float  # probability a 10 cm cell holds a weed
+    sown: np.ndarray  # (rows,) bool: the row was sown (tramlines' rows are not)
     cell: float = 0.01
 
     @property
@@ -150,6 +177,10 @@ class Field:
         i, j = np.nonzero(self.present)
         x = self.plant_x[i, j]
         return np.stack([x, self.row_y(i, x) + self.plant_dy[i, j]], axis=1)
+
+    @property
+    def sown_rows(self) -> list[int]:
+        return [int(i) for i in np.flatnonzero(self.sown)]
 
     def row_extent(self, i: int) -> tuple[float, float]:
         """x of the first and last plant of row i."""
@@ -204,6 +235,9 @@ def generate_field(config: FieldConfig, seed: int) -> Field:
                 x0 = rng.uniform(0.5, max(0.6, c.row_length - 0.5 - length))
                 gone = (plant_x[i] >= x0) & (plant_x[i] <= x0 + length)
                 present[i, gone] = False
+    sown = np.ones(c.rows, bool)
+    sown[c.unsown()] = False
+    present[~sown] = False  # after every draw, so a field's other rows do not depend on its tramlines
     _label_coverage(coverage, plant_x, present, c.seed_spacing)
     curve_amp = 0.0
     wavelength, phase = 20.0, 0.0
@@ -234,4 +268,5 @@ def generate_field(config: FieldConfig, seed: int) -> Field:
         phase,
         tram,
         weed_density,
+        sown,
     )

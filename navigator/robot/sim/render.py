@@ -22,6 +22,7 @@ from navigator.robot.sim.field import Field
 
 TEXEL = 0.004  # m per soil texture pixel
 TEX_SIZE = 1024
+TYRE_HALF_WIDTH = 0.19  # m: half a sprayer tyre's track along an unsown row (tramline)
 
 
 def default_intrinsics(width: int = 640, height: int = 480) -> CameraIntrinsics:
@@ -172,6 +173,19 @@ class FieldRenderer:
         self._robot_shadow = robot_shadow_mask(*self._g_local)
 
     # -- per frame -----------------------------------------------------------------------
+    def _draw_unsown_tracks(self, col: np.ndarray, u: np.ndarray, gx: np.ndarray, grass: np.ndarray) -> None:
+        """A tramline: the sprayer's tyre runs along each unsown row, a band of compacted,
+        darker soil with a faint tread across it."""
+        f, sp = self.field, self.field.config.row_spacing
+        i_row = np.clip(np.rint(u / sp), 0, f.rows - 1).astype(np.int64)
+        e = u - i_row * sp - f.row_offset[i_row]
+        on = ~f.sown[i_row] & (np.abs(e) < TYRE_HALF_WIDTH) & ~grass
+        if not on.any():
+            return
+        tread = np.float32(0.9) + np.float32(0.1) * np.cos(gx[on] * np.float32(2 * np.pi / 0.09)).astype(np.float32)
+        shade = (col[on].astype(np.float32) * 0.6 + np.array([20, 16, 13], np.float32)) * tread[:, None]
+        col[on] = np.clip(shade, 0, 255).astype(np.uint8)
+
     @staticmethod
     def world_points(pose: Pose2D, local: tuple[np.ndarray, np.ndarray]):
         """Robot-frame ground points -> world (float32)."""
@@ -210,6 +224,8 @@ class FieldRenderer:
             on = lut[np.clip(kk, 0, f.rows + 1)] & (np.abs(u - (kk + 0.5) * sp) < 0.12 + 0.08 * cfg.tramlines.strength)
             on &= ~grass
             col[on] = (col[on] * 0.55 + np.array([23, 19, 16], np.float32)).astype(np.uint8)
+        if not f.sown.all():
+            self._draw_unsown_tracks(col, u, gx, grass)
         if self._ground_slice is None:
             rgb_flat[gidx] = col
         # weeds: at most one per 10 cm cell, from a hash of the cell (deterministic, no storage)
