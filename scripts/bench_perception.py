@@ -1,13 +1,15 @@
 #!/usr/bin/env python
 """Accuracy and speed of the perception stack on real CRDLD frames the model never saw.
 
-    python scripts/bench_perception.py [--split test] [--weights PATH] [--json OUT]
+    python scripts/bench_perception.py [--split test] [--weights PATH] [--json OUT] [--no-tramlines]
 
 Accuracy: the detected central row against the labelled one (navigator.evaluate.labels),
 at 512 px width: within 5 deg and 25 px at the bottom edge (also reported: both ends
 within 25 px). Turning direction: the label's own O_F is the reference. Speed: end-to-end
 per 512x512 frame (segmentation + scans, decoded image in memory), and TSM alone on
-512x512 label masks.
+512x512 label masks. Tramlines: each frame again with a bare strip of one or two spacings let in
+beside its central row and the rows beyond kept (``paste_tramline``, seeded by the frame's
+index); O_F must say ``none`` on every one (a field edge there is a false one).
 """
 
 from __future__ import annotations
@@ -31,6 +33,18 @@ from navigator.perception.pipeline import Detector  # noqa: E402
 from navigator.perception.triangle_scan import triangle_scan  # noqa: E402
 
 
+def tramline_turn(det: Detector, rgb: np.ndarray, label: np.ndarray, seed: int) -> str | None:
+    """O_F on the frame with a tramline let in beside its central row (None: no labelled
+    neighbour to build one from)."""
+    from navigator.perception.training import paste_tramline
+
+    big = cv2.resize(label, (rgb.shape[1], rgb.shape[0]), interpolation=cv2.INTER_NEAREST)
+    img, lab = paste_tramline(rgb, big, np.random.default_rng(seed))
+    if img is rgb:
+        return None
+    return det(img).turn.turn
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--split", default="test")
@@ -38,6 +52,7 @@ def main() -> int:
     ap.add_argument("--weights", default=None)
     ap.add_argument("--json", default=None)
     ap.add_argument("--limit", type=int, default=None)
+    ap.add_argument("--no-tramlines", action="store_true", help="skip the tramline frames built from the split")
     args = ap.parse_args()
     root = Path(args.data) if args.data else shared_dataset()
     if root is None:
@@ -66,7 +81,10 @@ def main() -> int:
             dt = abs(d.line.top_x - gt_top)
         else:
             da = db = dt = float("inf")
-        rows.append({"image": p.name, "da": da, "db": db, "dt": dt, "turn": d.turn.turn, "ref_turn": ref_turn})
+        row = {"image": p.name, "da": da, "db": db, "dt": dt, "turn": d.turn.turn, "ref_turn": ref_turn}
+        if not args.no_tramlines:
+            row["tramline_turn"] = tramline_turn(det, rgb, label, int(p.stem) if p.stem.isdigit() else len(rows))
+        rows.append(row)
     da = np.array([r["da"] for r in rows])
     db = np.array([r["db"] for r in rows])
     dt = np.array([r["dt"] for r in rows])
@@ -99,6 +117,13 @@ def main() -> int:
         "tsm_median_ms_512": float(np.median(tsm_t)),
         "failures": [r["image"] for r in rows if not (r["da"] <= 5 and r["db"] <= 25)],
     }
+    if not args.no_tramlines:
+        built = [r for r in rows if r["tramline_turn"] is not None]
+        report |= {
+            "tramline_frames": len(built),
+            "tramline_false_edges": sum(r["tramline_turn"] != "none" for r in built),
+            "tramline_false_edge_frames": [r["image"] for r in built if r["tramline_turn"] != "none"],
+        }
     return emit_report(report, args.json)
 
 

@@ -97,10 +97,70 @@ def test_verge_paste_covers_the_rows_beyond_a_kept_row_with_vegetation_and_drops
         assert ((lab >= 128) & erode(changed, 4)).sum() == 0
 
 
-def erode(m: np.ndarray, r: int) -> np.ndarray:
+def test_a_row_the_verge_leaves_in_view_keeps_its_label():
+    from navigator.perception.training import paste_verge
+
+    rgb, label = _synthetic_field()
+    green = np.zeros((200, 32, 32, 3), np.uint8)
+    green[..., 1] = np.random.default_rng(0).integers(120, 200, size=(200, 32, 32))
+    for seed in range(12):
+        img, lab = paste_verge(rgb, label, green, np.random.default_rng(seed))
+        changed = np.abs(img.astype(int) - rgb.astype(int)).sum(axis=2) > 30
+        dropped = (label >= 128) & (lab < 128)
+        # a label pixel leaves only under the verge: never a row's part still in view
+        assert (dropped & ~dilate(changed, 2)).sum() == 0
+
+
+def test_tramline_paste_lets_in_a_bare_strip_and_keeps_the_rows_beyond():
+    from navigator.perception.orientation import vegetation
+    from navigator.perception.training import _row_lines, paste_tramline
+
     import cv2
 
-    return cv2.erode(m.astype(np.uint8), np.ones((2 * r + 1, 2 * r + 1), np.uint8)) > 0
+    s = 256
+    rgb = np.full((s, s, 3), (120, 100, 80), np.uint8)
+    label = np.zeros((s, s), np.uint8)
+    for k in range(-3, 4):  # seven rows 40 px apart at the bottom, converging to the top
+        cv2.line(label, (128 + 8 * k, 0), (128 + 40 * k, s - 1), 255, 1)
+        cv2.line(rgb, (128 + 8 * k, 0), (128 + 40 * k, s - 1), (60, 140, 40), 5)  # plants along each row
+    for seed in range(10):
+        img, lab = paste_tramline(rgb, label, np.random.default_rng(seed))
+        before, after = _row_lines(label), _row_lines(lab)
+        assert 3 <= len(after) <= len(before)  # the rows beyond stay labelled (the far ones may leave the image)
+        b_before = sorted(a * (s - 1) + c for _, a, c in before)
+        b_after = sorted(a * (s - 1) + c for _, a, c in after)
+        assert min(abs(b - 128) for b in b_after) < 3  # the central row is where it was
+        gaps = np.diff(b_after)
+        spacing = np.median(np.diff(b_before))
+        assert gaps.max() > 1.8 * spacing  # a bare strip of two spacings or more beside a row...
+        centre = int(np.argmin([abs(b - 128) for b in b_after]))
+        neighbours = [gaps[centre - 1] if centre > 0 else np.inf, gaps[centre] if centre < len(gaps) else np.inf]
+        assert min(neighbours) < 1.2 * spacing < 1.8 * spacing < max(neighbours)  # ...on one side of the central row
+        assert vegetation(img, 0.06)[lab >= 128].mean() > 0.5  # the labels still lie on plants
+
+
+def test_tramline_paste_leaves_a_frame_without_a_neighbour_alone():
+    from navigator.perception.training import paste_tramline
+
+    rgb = np.zeros((64, 64, 3), np.uint8)
+    label = np.zeros((64, 64), np.uint8)
+    label[:, 32] = 255
+    img, lab = paste_tramline(rgb, label, np.random.default_rng(0))
+    assert img is rgb and lab is label
+
+
+def dilate(m: np.ndarray, r: int) -> np.ndarray:
+    import cv2
+
+    return cv2.dilate(m.astype(np.uint8), np.ones((2 * r + 1, 2 * r + 1), np.uint8)) > 0
+
+
+def erode(m: np.ndarray, r: int) -> np.ndarray:
+    """Inside ``m`` by ``r`` px, the image's border counting as outside."""
+    import cv2
+
+    k = np.ones((2 * r + 1, 2 * r + 1), np.uint8)
+    return cv2.erode(m.astype(np.uint8), k, borderType=cv2.BORDER_CONSTANT, borderValue=0) > 0
 
 
 def test_verge_paste_leaves_a_frame_with_a_single_row_alone():

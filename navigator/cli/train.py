@@ -33,6 +33,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         raise UsageError("--verge-paste must be a share between 0 and 1")
     if not 0.0 <= args.weed_paste <= 1.0:
         raise UsageError("--weed-paste must be a share between 0 and 1")
+    if not 0.0 <= args.tramline_paste <= 1.0:
+        raise UsageError("--tramline-paste must be a share between 0 and 1")
     if args.emphasis_factor <= 0:
         raise UsageError("--emphasis-factor must be above 0")
     if args.init and not Path(args.init).is_file():
@@ -64,6 +66,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         input_size=args.input_size,
         verge_paste=args.verge_paste,
         weed_paste=args.weed_paste,
+        tramline_paste=args.tramline_paste,
         init=Path(args.init) if args.init else None,
         emphasis=Path(args.emphasis) if args.emphasis else None,
         emphasis_factor=args.emphasis_factor,
@@ -94,6 +97,8 @@ def add_parser(sub) -> None:
                    help="share of samples given a field edge: real vegetation pasted beyond the outermost row")  # fmt: skip
     t.add_argument("--weed-paste", type=float, default=0.0,
                    help="share of samples given weeds: real vegetation clumps scattered between the rows")  # fmt: skip
+    t.add_argument("--tramline-paste", type=float, default=0.0,
+                   help="share of samples given a tramline: 1-2 bare spacings let in beside the row, rows beyond kept")  # fmt: skip
     t.add_argument("--init", metavar="FILE.pt", default=None,
                    help="fine-tune this checkpoint (a rownet.pt of the same shape) instead of a random start")  # fmt: skip
     t.add_argument("--emphasis", metavar="FILE.toml", default=None,

@@ -45,6 +45,7 @@ class TrainConfig:
     extra_weight: list[float] = field(default_factory=list)
     verge_paste: float = 0.0  # share of samples given a pasted field edge (a verge) on one side
     weed_paste: float = 0.0  # share of samples given weeds scattered between the rows
+    tramline_paste: float = 0.0  # share of samples given a tramline (one or two rows taken out beside the central row)
     init: Path | None = None  # a rownet.pt to start from (fine-tuning) instead of a random initialisation
     emphasis: Path | None = None  # frame groups (TOML) of the first folder drawn more often; their weeds are pasted
     emphasis_factor: float = 3.0  # how many times as often an emphasised frame is drawn
@@ -214,8 +215,10 @@ def _row_lines(label: np.ndarray) -> list[tuple[np.ndarray, float, float]]:
 
 def paste_verge(rgb: np.ndarray, label: np.ndarray, patches: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """A field edge: on one side of the central row, dense real vegetation from about half a row
-    spacing beyond some row outwards, over the rows there (which leave the label: a verge hides
-    them, and a verge is not a row). Returns the new image and label (unchanged if nothing fits)."""
+    spacing beyond some row outwards, over the rows there. What it hides leaves the label (a
+    verge is not a row); a row's part it leaves in view (its ragged edge, the haze at the top)
+    keeps its label, so the network never learns to erase a row it can see beyond a bare strip.
+    Returns the new image and label (unchanged if nothing fits)."""
     rows = _row_lines(label)
     s = label.shape[1]
     if len(patches) == 0 or len(rows) < 2:
@@ -241,16 +244,64 @@ def paste_verge(rgb: np.ndarray, label: np.ndarray, patches: np.ndarray, rng: np
     cols = np.arange(s)[None, :]
     region = cols < b[:, None] if side == "left" else cols > b[:, None]
     region[: int(rng.uniform(0, 0.08) * s)] = False  # the verge may fade into the haze near the horizon
-    new_label = label.copy()
-    for k in inward[inward.index(keep) + 1 :]:
-        new_label[rows[k][0]] = 0
     canvas = vegetation_carpet(patches, region, rng)
     grey = canvas.mean(axis=2, keepdims=True)
     canvas = grey + (canvas - grey) * rng.uniform(0.7, 1.2)  # from lush to dry grass
     canvas *= rng.uniform(0.75, 1.15)
     alpha = cv2.GaussianBlur(region.astype(np.float32), (0, 0), rng.uniform(1, 3))[..., None]
+    new_label = label.copy()
+    hidden = alpha[..., 0] >= 0.5
+    for k in inward[inward.index(keep) + 1 :]:
+        new_label[rows[k][0] & hidden] = 0
     out = rgb.astype(np.float32) * (1 - alpha) + canvas * alpha
     return np.clip(out, 0, 255).astype(np.uint8), new_label
+
+
+def paste_tramline(rgb: np.ndarray, label: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """A tramline, the opposite of a verge: between the central row and its neighbour on one
+    side, one or two row spacings of bare soil are let in (in perspective: a spacing is as wide
+    as the rows are apart on each image row), with a tyre track pressed along it; the field
+    beyond moves out by as much, its rows staying in the image and in the label. So a bare
+    strip of two to three spacings lies beside the row, and rows go on beyond it. Returns the
+    new image and label (unchanged without a labelled neighbour)."""
+    from navigator.perception.orientation import vegetation
+
+    rows = _row_lines(label)
+    s = label.shape[1]
+    if len(rows) < 2:
+        return rgb, label
+    bottoms = np.array([a * (s - 1) + c for _, a, c in rows])
+    centre = int(np.argmin(np.abs(bottoms - (s - 1) / 2)))
+    sides = [d for d in (-1, 1) if 0 <= centre + d < len(rows)]
+    d = sides[int(rng.integers(0, len(sides)))]
+    y = np.arange(s, dtype=np.float64)
+    x_c = rows[centre][1] * y + rows[centre][2]
+    x_n = rows[centre + d][1] * y + rows[centre + d][2]
+    gap = np.abs(x_n - x_c)  # one row spacing on each image row
+    unsown = 2 if rng.random() < 0.3 else 1
+    width = unsown * gap
+    start = (x_c + x_n) / 2  # the soil let in begins midway between the two rows
+    cols = np.arange(s, dtype=np.float64)[None, :]
+    rel = (cols - start[:, None]) * d  # distance outwards from the insertion line
+    map_x = np.where(rel >= width[:, None], cols - d * width[:, None], cols)
+    inside = (rel >= 0) & (rel < width[:, None])
+    # the new strip's soil: the inter-row soil beside the insertion line, mirrored back and forth
+    back = np.abs(((rel / np.maximum(gap[:, None] * 0.35, 1.0)) % 2) - 1) * gap[:, None] * 0.35
+    map_x = np.where(inside, start[:, None] - d * back, map_x).astype(np.float32)
+    map_y = np.repeat(y[:, None], s, axis=1).astype(np.float32)
+    out = cv2.remap(rgb, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
+    new_label = cv2.remap(label, map_x, map_y, cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    new_label[inside] = 0
+    plants = cv2.dilate((vegetation(out, 0.03) & inside).astype(np.uint8), np.ones((5, 5), np.uint8))
+    out = cv2.inpaint(out, plants, 5, cv2.INPAINT_TELEA)  # a plant or weed copied into the strip
+    # the sprayer's tyre runs where each unsown row would be: compacted, darker soil
+    for k in range(unsown):
+        track_x = start + d * (k + 0.5) * gap
+        half = gap * rng.uniform(0.12, 0.22)
+        track = np.abs(cols - track_x[:, None]) <= half[:, None]
+        shade = cv2.GaussianBlur(track.astype(np.float32), (0, 0), 1.5) * rng.uniform(0.1, 0.35)
+        out = np.clip(out.astype(np.float32) * (1 - shade[..., None]), 0, 255).astype(np.uint8)
+    return out, new_label
 
 
 def augment(rgb: np.ndarray, label: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -367,6 +418,8 @@ def _samples(images, labels, idx, patches, weeds, cfg: TrainConfig, rng: np.rand
             img, lab = paste_verge(img, lab, patches, rng)
         if patches is not None and cfg.weed_paste > 0 and rng.random() < cfg.weed_paste:
             img, lab = paste_weeds(img, lab, weeds, rng)
+        if cfg.tramline_paste > 0 and rng.random() < cfg.tramline_paste:
+            img, lab = paste_tramline(img, lab, rng)
         a, b = augment(img, lab, rng)
         xs.append(a)
         ts.append(label_to_target(b, cfg.full_res))
