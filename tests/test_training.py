@@ -112,10 +112,10 @@ def test_a_row_the_verge_leaves_in_view_keeps_its_label():
 
 
 def test_tramline_paste_lets_in_a_bare_strip_and_keeps_the_rows_beyond():
+    import cv2
+
     from navigator.perception.orientation import vegetation
     from navigator.perception.training import _row_lines, paste_tramline
-
-    import cv2
 
     s = 256
     rgb = np.full((s, s, 3), (120, 100, 80), np.uint8)
