@@ -47,14 +47,15 @@ def sim_session(
     rows: int | None = None,
     always_capture: bool = False,
     recorder: Callable | None = None,
+    look: str = "stylised",
 ) -> SimSession:
-    """A simulated field (preset name or TOML), its robot at ``corner`` and a navigator driving
-    it; ``recorder(field)``, when given, makes the navigator's recorder."""
+    """A simulated field (preset name or TOML) rendered in ``look``, its robot at ``corner`` and
+    a navigator driving it; ``recorder(field)``, when given, makes the navigator's recorder."""
     from navigator.robot.sim.field import load_field_config
     from navigator.robot.sim.render import default_intrinsics
     from navigator.robot.sim.world import SimWorld
 
-    world = SimWorld.create(load_field_config(field), seed=seed, intrinsics=default_intrinsics(*camera))
+    world = SimWorld.create(load_field_config(field), seed=seed, intrinsics=default_intrinsics(*camera), look=look)
     world.robot.pose = corner_start(world.field, corner)
     config = NavigatorConfig(
         period=1.0 / fps,

@@ -19,8 +19,6 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
-LOOKS = ("stylised",)  # the renderer's looks; a photo-textured one is issue 19's
-
 
 class SweepError(ValueError):
     """A sweep that cannot run as asked: one line for the user."""
@@ -39,7 +37,8 @@ class TrialTask:
 
     @property
     def key(self) -> str:
-        return f"{self.field_name}-s{self.seed}-{self.corner}"
+        look = "" if self.look == "stylised" else f"-{self.look}"
+        return f"{self.field_name}-s{self.seed}-{self.corner}{look}"
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -74,8 +73,10 @@ def parse_corners(text: str) -> list[str]:
 
 
 def plan(fields: Iterable[str], seeds: Iterable[int], corners: Iterable[str], look: str = "stylised") -> list[TrialTask]:
+    from navigator.robot.sim.render import LOOKS
+
     if look not in LOOKS:
-        raise SweepError(f"--look {look!r}: the renderer has {', '.join(LOOKS)} (a photo-textured look is not built yet)")
+        raise SweepError(f"--look {look!r}: the renderer has {', '.join(LOOKS)}")
     return [TrialTask(f, s, c, look) for f in fields for s in seeds for c in corners]
 
 
@@ -94,7 +95,9 @@ def run_task(task: TrialTask, record_failures: bool = False) -> tuple[dict, dict
     with tempfile.TemporaryDirectory(prefix="rownav-sweep-") as tmp:
         folder = Path(tmp)
         try:
-            opts = TrialOptions(field=task.field, seed=task.seed, corners=(task.corner,), out=folder, record=record_failures, jobs=1)
+            opts = TrialOptions(
+                field=task.field, seed=task.seed, corners=(task.corner,), out=folder, record=record_failures, jobs=1, look=task.look
+            )
             row = dict(run_trial(opts).summary)
             row["error"] = None
         except (TrialError, FieldConfigError) as exc:

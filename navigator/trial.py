@@ -46,6 +46,7 @@ class TrialOptions:
     image_every: int = 3
     jobs: int | None = None
     max_sim_time: float | None = None
+    look: str = "stylised"  # the renderer's look: stylised, or real (photo-textured)
 
 
 def check_fit(cfg, robot=None) -> None:
@@ -134,7 +135,7 @@ def run_corner(opts: TrialOptions, corner: str) -> CornerRecord:
         return RerunRecorder(rrd, recording_id=f"trial-{f.config.name}-{opts.seed}-{corner}", image_every=opts.image_every, field=f)
 
     session = sim_session(
-        opts.field, opts.seed, corner, opts.camera, opts.fps, opts.direction, opts.rows, recorder=recorder if rrd else None
+        opts.field, opts.seed, corner, opts.camera, opts.fps, opts.direction, opts.rows, recorder=recorder if rrd else None, look=opts.look
     )
     nav, world, cfg = session.navigator, session.world, session.field.config
     watch = CornerWatch(corner, len(cfg.sown()))

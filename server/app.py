@@ -51,6 +51,7 @@ def _supervisor(settings: ServeSettings, store: RunStore) -> Supervisor:
         domain_id=settings.domain_id,
         dds_interface=settings.dds_interface,
         faults=settings.faults,
+        look=settings.look,
         map_field=settings.robot == "sim" or _has_ground_truth(settings),
     )
     safety = None

@@ -79,6 +79,7 @@ def serve(args: argparse.Namespace, data: Path, token: str, generated: bool) -> 
         domain_id=args.domain_id,
         dds_interface=args.dds_interface,
         faults=args.fault,
+        look=args.look,
     )
     app = create_app(settings)
     url = f"http://{args.host}:{args.port}/"

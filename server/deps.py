@@ -40,6 +40,7 @@ class ServeSettings:
     domain_id: int = 0
     dds_interface: str | None = None
     faults: str | None = None  # --fault SPEC (the simulated robot)
+    look: str = "stylised"  # --look: the simulated camera's look
 
 
 @dataclass

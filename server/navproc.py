@@ -47,6 +47,7 @@ class NavProcConfig:
     robot_config: str | None = None  # the ROS 2 robot's profile (name or TOML path)
     domain_id: int = 0
     dds_interface: str | None = None
+    look: str = "stylised"  # the simulated camera's look: stylised, or real (photo-textured)
     map_field: bool = True  # a ROS 2 robot: the field behind it is `field` (a simulated robot), else none
     faults: str | None = None  # sensor faults injected into the simulated robot (navigator/robot/sim/faults.py)
 
@@ -346,7 +347,7 @@ def make_session(cfg: NavProcConfig):
         )
     from navigator.session import sim_session
 
-    session = sim_session(cfg.field, cfg.seed, cfg.corner, cfg.camera, cfg.fps, cfg.direction, cfg.rows, always_capture=True)
+    session = sim_session(cfg.field, cfg.seed, cfg.corner, cfg.camera, cfg.fps, cfg.direction, cfg.rows, always_capture=True, look=cfg.look)
     if cfg.faults:
         from navigator.robot.sim.faults import parse_faults, with_faults
 

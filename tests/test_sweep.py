@@ -22,8 +22,9 @@ def test_seeds_and_corners_are_parsed_and_bad_ones_refused():
     assert parse_corners("all") == ["S1", "S2", "S3", "S4"] and parse_corners("s2,S1") == ["S2", "S1"]
     with pytest.raises(SweepError):
         parse_corners("S5")
-    with pytest.raises(SweepError, match="not built yet"):
-        plan(["tiny"], [0], ["S1"], look="real")
+    with pytest.raises(SweepError, match="the renderer has stylised, real"):
+        plan(["tiny"], [0], ["S1"], look="photo")
+    assert [t.key for t in plan(["tiny"], [0], ["S1"], look="real")] == ["tiny-s0-S1-real"]  # never resumed as a stylised one
     assert [t.key for t in plan(["tiny", "scripts/fields/wide-long.toml"], [0], ["S1"])] == ["tiny-s0-S1", "wide-long-s0-S1"]
 
 

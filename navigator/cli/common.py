@@ -50,6 +50,25 @@ def add_field_options(p: argparse.ArgumentParser, seed_help: str) -> None:
     p.add_argument("--seed", type=int, default=0, help=f"{seed_help} (default 0)")
 
 
+def add_look_option(p: argparse.ArgumentParser) -> None:
+    from navigator.robot.sim.render import LOOKS
+
+    p.add_argument(
+        "--look", default="stylised", choices=LOOKS, help="the simulated camera: stylised (cartoon plants), or real (photo-textured)"
+    )
+
+
+def check_look(look: str) -> None:
+    """The real look needs its texture bank: a clear error now, not in a worker later."""
+    if look == "real":
+        from navigator.robot.sim.textures import TextureBankError, load_bank
+
+        try:
+            load_bank()
+        except TextureBankError as exc:
+            raise UsageError(str(exc)) from exc
+
+
 def add_coverage_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--direction", choices=["left", "right"], default=None, help="initial turn (default: from O_F)")
     p.add_argument("--rows", type=int, default=None, help="rows to cover (default: the last row is found by O_F)")

@@ -5,7 +5,16 @@ from __future__ import annotations
 
 import argparse
 
-from navigator.cli.common import Help, UsageError, add_coverage_options, add_field_options, check_rows, output_folder
+from navigator.cli.common import (
+    Help,
+    UsageError,
+    add_coverage_options,
+    add_field_options,
+    add_look_option,
+    check_look,
+    check_rows,
+    output_folder,
+)
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
@@ -33,6 +42,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
         if v is not None and not (1 <= v <= 65535):
             raise UsageError(f"--{name.replace('_', '-')} must be a port number (1-65535)")
     check_rows(args.rows)
+    check_look(args.look)
     data = output_folder(args.data, "--data")
     token = args.token or os.environ.get("ROWNAV_TOKEN")
     generated = token is None
@@ -100,6 +110,7 @@ def add_parser(sub) -> None:
         "black, saturated, wrong-size, depth-nan, depth-zero, odom-frozen (e.g. black@20+2)",
     )
     add_field_options(sv, "field seed")
+    add_look_option(sv)
     add_coverage_options(sv)
     sv.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)")
     sv.add_argument("--port", type=int, default=8000, help="dashboard and API port (default 8000)")

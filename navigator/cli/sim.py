@@ -145,9 +145,30 @@ def cmd_sim_dataset(args: argparse.Namespace) -> int:
     return make_dataset(args.n, out, seed=args.seed, size=args.size)
 
 
+def cmd_sim_textures(args: argparse.Namespace) -> int:
+    from navigator.robot.sim.textures import TextureBankError, main_textures
+
+    data = Path(args.data)
+    if not (data / "image").is_dir() or not (data / "label").is_dir():
+        raise UsageError(f"--data {data}: expected a folder with image/ and label/ (the CRDLD layout)")
+    out = Path(args.out)
+    if out.is_dir():
+        raise UsageError(f"--out {out} is a folder; give a file name (e.g. bank.npz)")
+    if out.suffix != ".npz":
+        raise UsageError(f"--out {out}: the bank is a .npz file")
+    if args.frames is not None and args.frames < 1:
+        raise UsageError("--frames must be at least 1")
+    try:
+        return main_textures(str(data), str(out), frames=args.frames)
+    except TextureBankError as exc:
+        raise UsageError(str(exc)) from exc
+
+
 def add_parser(sub) -> None:
     sim = sub.add_parser(formatter_class=Help, name="sim", help="the simulated field and robot")
-    simsub = sim.add_subparsers(dest="sim_command", metavar="render|dataset|robot|record-bag", parser_class=argparse.ArgumentParser)
+    simsub = sim.add_subparsers(
+        dest="sim_command", metavar="render|dataset|textures|robot|record-bag", parser_class=argparse.ArgumentParser
+    )
     r = simsub.add_parser(
         formatter_class=Help, name="render", help="drive along the first row and write RGB, depth, masks and ground truth"
     )
@@ -164,6 +185,15 @@ def add_parser(sub) -> None:
     ds.add_argument("--seed", type=int, default=0, help="seed of the random fields and poses")
     ds.add_argument("--size", type=int, default=512, help="image size in pixels a side")
     ds.set_defaults(func=cmd_sim_dataset)
+    tx = simsub.add_parser(
+        formatter_class=Help, name="textures", help="cut the photo-textured look's bank (plants, soil, grass) from labelled frames"
+    )
+    tx.add_argument(
+        "--data", required=True, metavar="DIR", help="labelled frames in the CRDLD layout (image/, label/), e.g. the train split"
+    )
+    tx.add_argument("--out", required=True, metavar="FILE", help="the bank, a .npz file")
+    tx.add_argument("--frames", type=int, default=None, help="look at no more than this many frames")
+    tx.set_defaults(func=cmd_sim_textures)
     from navigator.cli import robot
 
     robot.add_parsers(simsub)

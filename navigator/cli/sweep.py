@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from navigator.cli.common import Help, UsageError, output_folder
+from navigator.cli.common import Help, UsageError, add_look_option, check_look, output_folder
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -22,6 +22,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         tasks = plan(fields, parse_seeds(args.seeds), parse_corners(args.corners), args.look)
     except (SweepError, FieldConfigError) as exc:
         raise UsageError(str(exc)) from exc
+    check_look(args.look)
     if args.cpus is not None and args.cpus < 1:
         raise UsageError("--cpus must be at least 1")
     try:
@@ -92,7 +93,7 @@ def add_parser(sub) -> None:
     sw.add_argument("--fields", required=True, help="comma-separated presets or FieldConfig TOMLs, e.g. tiny,gappy")
     sw.add_argument("--seeds", default="0", help="seeds: 0-49, 3, or 0,2,5-7 (default 0)")
     sw.add_argument("--corners", default="all", help="S1,S2,S3,S4 or all (default all)")
-    sw.add_argument("--look", default="stylised", help="the renderer's look (default stylised)")
+    add_look_option(sw)
     sw.add_argument("--address", default=None, help="a Ray cluster (ray://HOST:PORT); default: a local Ray on this machine's cores")
     sw.add_argument("--cpus", type=int, default=None, help="cores for the local Ray (default: all)")
     sw.add_argument("--out", required=True, metavar="DIR", help="folder for the sweep's files; a sweep there already resumes")

@@ -4,7 +4,16 @@ from __future__ import annotations
 
 import argparse
 
-from navigator.cli.common import Help, UsageError, add_coverage_options, add_field_options, check_rows, output_folder
+from navigator.cli.common import (
+    Help,
+    UsageError,
+    add_coverage_options,
+    add_field_options,
+    add_look_option,
+    check_look,
+    check_rows,
+    output_folder,
+)
 from navigator.evaluate.metrics import TRANSITIONS
 from navigator.evaluate.trial import PAPER
 
@@ -25,6 +34,7 @@ def cmd_trial(args: argparse.Namespace) -> int:
     if args.fps <= 0 or args.fps > 60:
         raise UsageError("--fps must be in (0, 60]")
     check_rows(args.rows)
+    check_look(args.look)
     if args.jobs is not None and args.jobs < 1:
         raise UsageError("--jobs must be at least 1")
     out = output_folder(args.out, "--out")
@@ -39,6 +49,7 @@ def cmd_trial(args: argparse.Namespace) -> int:
         rows=args.rows,
         record=not args.no_record,
         jobs=args.jobs,
+        look=args.look,
     )
     try:
         result = run_trial(opts)
@@ -65,6 +76,7 @@ def add_parser(sub) -> None:
         "overlap, switching success and in-row accuracy beside the paper's figures.",
     )
     add_field_options(tr, "field and robot noise seed")
+    add_look_option(tr)
     tr.add_argument("--corner", default="all", choices=["S1", "S2", "S3", "S4", "all"], help="start corner (default: all)")
     tr.add_argument("--out", required=True, metavar="DIR", help="folder for trial.json, trajectories.png and the .rrd recordings")
     tr.add_argument("--json", action="store_true", help="print one JSON object on stdout instead of the table")

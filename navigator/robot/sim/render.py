@@ -22,6 +22,7 @@ from navigator.robot.sim.field import Field
 
 TEXEL = 0.004  # m per soil texture pixel
 TEX_SIZE = 1024
+LOOKS = ("stylised", "real")  # cartoon plants on procedural soil, or real image patches (a texture bank)
 TYRE_HALF_WIDTH = 0.19  # m: half a sprayer tyre's track along an unsown row (tramline)
 
 
@@ -119,13 +120,31 @@ def robot_shadow_mask(gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
 class FieldRenderer:
     """Renders frames of a field from robot poses; deterministic for (field seed, frame index)."""
 
-    def __init__(self, field: Field, intrinsics: CameraIntrinsics | None = None, mount: CameraMount | None = None) -> None:
+    def __init__(
+        self,
+        field: Field,
+        intrinsics: CameraIntrinsics | None = None,
+        mount: CameraMount | None = None,
+        look: str = "stylised",
+        bank=None,
+    ) -> None:
+        if look not in LOOKS:
+            raise ValueError(f"look must be one of {', '.join(LOOKS)}")
         self.field = field
+        self.look = look
         self.k = intrinsics or default_intrinsics()
         self.mount = mount or CameraMount()
         k, m = self.k, self.mount
         rng = np.random.default_rng(field.seed + 7919)
-        soil, grass = _soil_texture(rng), _grass_texture(rng)
+        soil, grass = _soil_texture(rng), _grass_texture(rng)  # drawn in either look: the depth noise after them stays the same
+        self._sprites = None
+        if look == "real":
+            from navigator.robot.sim.textures import load_bank, quilt
+
+            bank = bank or load_bank()
+            quilt_rng = np.random.default_rng(field.seed + 104729)
+            soil, grass = quilt(bank.soil, TEX_SIZE, quilt_rng), quilt(bank.grass, TEX_SIZE, quilt_rng)
+            self._sprites = bank.plants
         # two texture levels (near, and blurred for far ground) as uint8 for cache-friendly lookups
         self._soil = (soil * 255).astype(np.uint8)
         self._soil_far = (cv2.GaussianBlur(soil, (0, 0), 3.0) * 255).astype(np.uint8)
@@ -284,7 +303,11 @@ class FieldRenderer:
             return
         rel = np.sqrt(d2[hit]) / r[hit]
         shade = (np.float32(1.1) - np.float32(0.35) * rel)[:, None]
-        col = np.array([0.35, 0.50, 0.15], np.float32) * np.float32(255) * shade
+        if self._sprites is not None:  # the real look: the leaves of the grass texture
+            g = sel[hit]
+            col = _remap_flat(self._grass, _wrap_texels(gx[g] * np.float32(1.7)), _wrap_texels(-gy[g] * np.float32(1.7))) * shade
+        else:
+            col = np.array([0.35, 0.50, 0.15], np.float32) * np.float32(255) * shade
         rgb_flat[gidx[sel[hit]]] = np.clip(col, 0, 255).astype(np.uint8)
 
     def _draw_plants(self, pose: Pose2D, rgb_flat, plant_mask, depth) -> None:
@@ -314,6 +337,9 @@ class FieldRenderer:
         flat_r = f.plant_radius.ravel().astype(np.float32)
         flat_present, flat_angle, flat_leaves = f.present.ravel(), f.plant_angle.ravel(), f.plant_leaves.ravel()
         base = i_c * slots
+        if self._sprites is not None:
+            self._draw_plant_sprites(rgb_flat, plant_mask, depth, idx, sel, cx, e, j_lo, base)
+            return
         for dj in (0, 1):  # the two seed slots either side of the pixel
             kf = base + np.clip(j_lo + dj, 0, slots - 1)
             dx = cx - flat_x[kf]
@@ -342,6 +368,48 @@ class FieldRenderer:
         leaf = np.array([0.20, 0.48, 0.12], np.float32) * (0.8 + 0.35 * tone) * (0.7 + 0.45 * rel)
         vein = np.exp(-((rel - 0.5) ** 2) / 0.02) * 0.08
         rgb_flat[px] = (np.clip(leaf + vein, 0, 1) * 255).astype(np.uint8)
+        plant_mask[px] = 255
+        depth[px] = self._c_depth_px[sel[hit]]
+
+    def _draw_plant_sprites(self, rgb_flat, plant_mask, depth, idx, sel, cx, e, j_lo, base) -> None:
+        """The real look: each plant is one of the bank's plant sprites, turned by the plant's
+        orientation and scaled to its canopy radius (the nearest plant's pixel on overlaps)."""
+        f, sprites = self.field, self._sprites
+        n_sprites, size = len(sprites), sprites.shape[1]
+        slots = f.plant_x.shape[1]
+        flat_x, flat_dy = f.plant_x.ravel().astype(np.float32), f.plant_dy.ravel().astype(np.float32)
+        flat_r = f.plant_radius.ravel().astype(np.float32)
+        flat_present, flat_angle = f.present.ravel(), f.plant_angle.ravel().astype(np.float32)
+        best = np.full(len(idx), np.inf, np.float32)
+        colour = np.zeros((len(idx), 3), np.uint8)
+        half = np.float32((size - 1) / 2)
+        for dj in (0, 1):
+            kf = base + np.clip(j_lo + dj, 0, slots - 1)
+            dx = cx - flat_x[kf]
+            dy = e - flat_dy[kf]
+            rho2 = dx * dx + dy * dy
+            R = flat_r[kf]
+            n = np.flatnonzero((rho2 < R * R) & flat_present[kf])
+            if n.size == 0:
+                continue
+            kn = kf[n]
+            c, s = np.cos(flat_angle[kn]), np.sin(flat_angle[kn])
+            ux = (dx[n] * c + dy[n] * s) / R[n]
+            uy = (dy[n] * c - dx[n] * s) / R[n]
+            sx = np.clip(np.rint(ux * half + half), 0, size - 1).astype(np.int32)
+            sy = np.clip(np.rint(uy * half + half), 0, size - 1).astype(np.int32)
+            sid = (kn * 7919 + f.seed) % n_sprites
+            texel = sprites[sid, sy, sx]
+            rel = np.sqrt(rho2[n]) / R[n]
+            keep = (texel[:, 3] > 127) & (rel < best[n])
+            n = n[keep]
+            best[n] = rel[keep]
+            colour[n] = texel[keep, :3]
+        hit = np.flatnonzero(np.isfinite(best))
+        if hit.size == 0:
+            return
+        px = idx[hit]
+        rgb_flat[px] = colour[hit]
         plant_mask[px] = 255
         depth[px] = self._c_depth_px[sel[hit]]
 

@@ -36,6 +36,7 @@ class SimWorld:
         mount: CameraMount | None = None,
         robot: RobotConfig | None = None,
         slip: SlipConfig | None = None,
+        look: str = "stylised",
     ) -> SimWorld:
         f = generate_field(config, seed)
         if slip is None:
@@ -43,7 +44,7 @@ class SimWorld:
             slip = SlipConfig(turn_drift=0.05 * u.strength if u.enabled else 0.0)
         pose = start or start_pose(f)
         bot = SkidSteerRobot(pose=pose, config=robot or RobotConfig(), slip=slip, seed=seed)
-        return cls(f, bot, FieldRenderer(f, intrinsics or default_intrinsics(), mount))
+        return cls(f, bot, FieldRenderer(f, intrinsics or default_intrinsics(), mount, look=look))
 
     # -- physics -------------------------------------------------------------------------
     def step(self, dt: float) -> None:
