@@ -66,7 +66,7 @@ def load_bank(path: Path | None = None) -> TextureBank:
 
 def vegetation_mask(rgb: np.ndarray, exg: float = EXG) -> np.ndarray:
     f = rgb.astype(np.float32)
-    total = f.sum(axis=2) + 1e-3
+    total = f.sum(axis=-1) + 1e-3
     return (2 * f[..., 1] - f[..., 0] - f[..., 2]) / total > exg
 
 
