@@ -80,3 +80,17 @@ def test_the_bank_command_on_a_handful_of_frames(tmp_path, shared_data, capsys):
     assert frame.plants.any()
     assert main(["sim", "textures", "--data", str(tmp_path), "--out", str(out)]) == 2
     assert "image/ and label/" in capsys.readouterr().err
+
+
+def test_the_real_look_without_its_bank_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys):
+    from navigator.cli import main
+    from navigator.robot.sim import textures
+
+    monkeypatch.setattr(textures, "BANK_PATH", tmp_path / "gone.npz")
+    for argv in (["trial", "--field", "tiny", "--look", "real", "--out", str(tmp_path / "t")], ["serve", "--look", "real"]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert "no texture bank" in err and "rownav sim textures" in err and "Traceback" not in err
+    with pytest.raises(SystemExit) as exc:
+        main(["trial", "--field", "tiny", "--look", "photo", "--out", str(tmp_path / "t")])
+    assert exc.value.code == 2 and "invalid choice" in capsys.readouterr().err

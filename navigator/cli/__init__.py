@@ -28,7 +28,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if args.command == "sim" and args.sim_command is None:
         print("rownav sim: choose what to simulate: `rownav sim render ...` (drive along a row, write frames and ground truth)"
-              ", `rownav sim dataset ...` (a randomised training set), `rownav sim robot --ros2` (the simulator as a ROS 2 robot)"
+              ", `rownav sim dataset ...` (a randomised training set), `rownav sim textures ...` (the real look's texture bank)"
+              ", `rownav sim robot --ros2` (the simulator as a ROS 2 robot)"
               " or `rownav sim record-bag ...` (a drive as a rosbag2); see `rownav sim --help`", file=sys.stderr)  # fmt: skip
         return 2
     try:
