@@ -113,3 +113,22 @@ def test_a_trial_crosses_the_tramline_without_ending_the_field_early(tmp_path):
     events = json.loads((tmp_path / "out" / "trial.json").read_text())
     text = json.dumps(events)
     assert text.count("an unsown row (tramline) to cross") == 2  # once from each side
+
+
+def test_the_field_edge_is_not_believed_where_rows_go_on_beside_the_row():
+    from navigator.behaviour.votes import not_the_edge
+
+    vote = TurnVote(5, 0.02, 0.25)
+    for _ in range(20):
+        vote.add("left")  # the edge on the right on every frame
+    beside = RowsBeside()
+    beside.add(_hist({0.0: 200.0, 0.6: 220.0, 1.2: 110.0}))  # nothing on the right: the true edge
+    assert not_the_edge("right", vote, beside, gappy_share=0.2) is None
+    beside.new_row()
+    beside.add(_hist({0.0: 200.0, 0.6: 220.0, -0.6: 57.0}))  # a quarter of a row on the right: a row with gaps
+    e = not_the_edge("right", vote, beside, gappy_share=0.2)
+    assert e is not None and "a row with gaps, not the field's edge" in e.text and "26%" in e.text
+    beside.new_row()
+    beside.add(_hist({0.0: 200.0, 0.6: 220.0, -0.6: 10.0, -1.2: 100.0}))  # an unsown row, then rows
+    e = not_the_edge("right", vote, beside, gappy_share=0.2)
+    assert e is not None and "2 spacings across beyond a bare strip" in e.text

@@ -31,7 +31,7 @@ from navigator.behaviour.row_line import RowPrior
 from navigator.behaviour.row_switching import RowSwitchConfig, RowSwitcher, RowSwitchState, SwitchInput, SwitchPlan, planned_path
 from navigator.behaviour.switch_supervisor import SwitchSupervisor
 from navigator.behaviour.views import GroundView, RowView, reentry_in_odometry, tsm_or_tracked
-from navigator.behaviour.votes import RowsBeside, last_row_evidence, opposite
+from navigator.behaviour.votes import RowsBeside, last_row_evidence, not_the_edge, opposite
 from navigator.control.row_following import RowFollower, RowFollowingConfig
 from navigator.events import Event, Failure, FieldComplete, OperatorWarning, RowDone
 from navigator.geometry import CameraIntrinsics, CameraMount, Line2D
@@ -64,7 +64,8 @@ class FieldNavigationConfig:
     doubt_travel: float = 1.0  # m a doubted EOR must hold over before it is believed
     vote_min_frames: int = 5
     vote_share: float = 0.25  # last row: share of its frames that must see the field edge on the turn side (middle rows: none do)
-    beyond_last_share: float = 0.2  # last row: a row beside it on the edge side with this share of the other side's is reported
+    beyond_last_share: float = 0.1  # last row: a row beside it on the edge side with this share of the other side's is reported
+    gappy_row_share: float = 0.2  # ...and with this share it is a row with gaps: the field goes on
     first_vote_share: float = 0.02  # first row: share of its frames that must name the turn (and the other side 4x fewer)
     reentry_gate: float = 0.4  # G: a row further than this share of d_r from the next row's line is not the next row
     gap_travel: float = 3.0  # m driven along the row line with no row in view (a gap) before the row counts as lost (first row)
@@ -233,8 +234,9 @@ class FieldNavigator:
         if c.rows is not None:
             return idx >= c.rows - 1
         # the first row starts at an edge and turns away from it; later, the edge on the turn side,
-        # unless rows were seen beyond a bare strip there (a tramline, not the field's edge)
-        return idx > 0 and self.following.turn_vote.edge_on(side) and (self.beside.next_row_across(side) or 1) < 2
+        # unless the rows beside this one show the field going on there
+        vote = self.following.turn_vote
+        return idx > 0 and vote.edge_on(side) and not_the_edge(side, vote, self.beside, c.gappy_row_share) is None
 
     def _start_switch(self, pose, frame, det, view: RowView | None, end_along: float, heading: float, line: Line2D | None, events):
         st, c = self.status, self.config
@@ -255,9 +257,10 @@ class FieldNavigator:
         if finish and c.rows is None:
             events.extend(last_row_evidence(st.row_index, side, self.following.turn_vote, self.beside, c.beyond_last_share))
         rows_across = 1 if finish else self.beside.rows_to_next(side)
-        if c.rows is None and not finish and st.row_index > 0 and self.following.turn_vote.edge_on(side):
-            beyond = f"a row {rows_across} spacings across beyond a bare strip"
-            events.append(Event(f"O_F saw the field edge on the {side}, but {beyond}: not the last row"))
+        vote = self.following.turn_vote
+        vetoed = not_the_edge(side, vote, self.beside, c.gappy_row_share) if c.rows is None and st.row_index > 0 else None
+        if not finish and vote.edge_on(side) and vetoed is not None:
+            events.append(vetoed)
         elif rows_across > 1:
             beyond = f"a row {rows_across} spacings across"
             events.append(Event(f"no row beside this one on the {side}, {beyond}: an unsown row (tramline) to cross"))

@@ -92,6 +92,14 @@ class RowsBeside:
         saw an empty line beside it and a row beyond it (an unsown row), else one."""
         return self.next_row_across(side) or 1
 
+    def share_beside(self, side: str) -> float | None:
+        """This row's neighbour mass one spacing across on ``side`` as a share of the other
+        side's (None: spacing unknown or nothing on the other side)."""
+        m = self.masses(side)
+        if m is None or m[1] <= 0:
+            return None
+        return m[0] / m[1]
+
     def masses(self, side: str) -> tuple[float, float] | None:
         """This row's neighbour mass on ``side`` and on the other side (None: spacing unknown)."""
         spacing = self.spacing
@@ -101,11 +109,30 @@ class RowsBeside:
         return (left, right) if side == "left" else (right, left)
 
 
+def not_the_edge(side: str, vote: TurnVote, beside: RowsBeside, gappy_share: float) -> Event | None:
+    """Why O_F's field edge on ``side`` is not believed, or None. Rows beyond a bare strip (a
+    tramline's unsown row), or a row one spacing across seen over part of this row (a field's
+    outermost row with most of its plants missing looks like the edge to O_F): the field goes
+    on. Rather a pass along a verge's boundary, where a network marks one as a row, than a row
+    of crop left undone."""
+    n, edge = max(1, vote.frames), vote.edge_frames(side)
+    said = f"O_F saw the field edge on the {side} on {edge}/{n} frames"
+    k = beside.next_row_across(side)
+    if k is not None and k >= 2:
+        return Event(f"{said}, but a row {k} spacings across beyond a bare strip: not the last row")
+    share = beside.share_beside(side)
+    if share is not None and share >= gappy_share:
+        spacing = beside.spacing
+        return Event(
+            f"{said}, but a row {spacing:.2f} m to the {side} was in view over part of this row ({share:.0%} as much as the row "
+            f"on the {opposite(side)}): a row with gaps, not the field's edge: switching to it"
+        )
+    return None
+
+
 def last_row_evidence(row_index: int, side: str, vote: TurnVote, beside: RowsBeside, warn_share: float) -> list[Event]:
     """Why O_F made this row the last, for the operator, and a warning when a row was seen
-    beside it on the edge side over part of it: a field's outermost row with most of its
-    plants missing looks like the field's edge to O_F (a real verge's boundary, which the
-    network marks as a row, can look like such a row too, so this only informs)."""
+    beside it on the edge side over part of it (below the share that keeps the field going)."""
     n, edge = max(1, vote.frames), vote.edge_frames(side)
     out: list[Event] = [Event(f"row {row_index + 1} is the last: O_F saw the field edge on the {side} on {edge}/{n} frames")]
     masses = beside.masses(side)
