@@ -286,7 +286,7 @@ def test_the_dashboard_page_is_served(srv):
     assert r.status_code == 200 and "E-STOP" in r.text and srv.token not in r.text
     assert srv.client.get("/web/app.js").status_code == 200
     cfg = srv.client.get("/api/config").json()
-    assert cfg["max_linear"] == 1.0 and "viser_url" in cfg
+    assert cfg["max_linear"] == 1.0 and "viser_url" in cfg and cfg["look"] == "stylised"
     field = srv.client.get("/api/field").json()
     assert len(field["rows"]) == 4
     # what the dashboard draws with comes from the navigator, not from the page

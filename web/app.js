@@ -331,7 +331,8 @@ function drawMap() {
   g.fillStyle = "#222"; g.beginPath(); g.moveTo(0.35 * sc, 0); g.lineTo(0.15 * sc, -0.12 * sc); g.lineTo(0.15 * sc, 0.12 * sc); g.fill();
   g.restore();
   g.fillStyle = "#555"; g.font = "11px system-ui";
-  g.fillText(`${done.filter(Boolean).length}/${f.rows.length} rows done · ${f.name}`, 12, 16);
+  const look = state.config && state.config.look === "real" ? " · real look" : "";
+  g.fillText(`${done.filter(Boolean).length}/${f.rows.length} rows done · ${f.name}${look}`, 12, 16);
 }
 
 function drawTrackOnly(g, W, H) {

@@ -34,6 +34,7 @@ async def get_config(
         "field": settings.field if hello.get("field", True) is not None else None,
         "robot_kind": settings.robot,
         "seed": settings.seed,
+        "look": settings.look if settings.robot == "sim" else None,  # the simulated camera's look
         "fps": settings.fps,
         "max_linear": settings.max_linear,
         "max_angular": settings.max_angular,
