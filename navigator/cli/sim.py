@@ -11,7 +11,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from navigator.cli.common import Help, UsageError, output_folder
+from navigator.cli.common import Help, UsageError, add_look_option, check_look, output_folder
 from navigator.robot.protocols import Pose2D, VelocityCommand
 from navigator.robot.sim.field import FieldConfig, generate_field, load_field_config
 from navigator.robot.sim.render import CameraMount, FieldRenderer, default_intrinsics
@@ -22,10 +22,10 @@ def _fmt(v: float | None) -> str:
     return "" if v is None or not math.isfinite(v) else f"{v:.2f}"
 
 
-def render_run(preset: str, seed: int, frames: int, out: Path, fps: float = 30.0, speed: float = 0.3) -> int:
+def render_run(preset: str, seed: int, frames: int, out: Path, fps: float = 30.0, speed: float = 0.3, look: str = "stylised") -> int:
     """Drive straight along the first row at ``speed`` and write every frame with ground truth."""
     cfg = load_field_config(preset)
-    world = SimWorld.create(cfg, seed)
+    world = SimWorld.create(cfg, seed, look=look)
     world.robot.pose = start_pose(world.field, row=0, x=0.0)
     world.robot.linear = speed  # already rolling: frames start at cruise speed
     SimDrive(world).send(VelocityCommand(speed, 0.0))
@@ -125,9 +125,10 @@ def cmd_sim_render(args: argparse.Namespace) -> int:
         raise UsageError("--fps must be positive")
     if not 0 < args.speed <= 1.0:
         raise UsageError("--speed must be in (0, 1] m/s (the robot's top speed is 1 m/s)")
+    check_look(args.look)
     out = output_folder(args.out, "--out")
     try:
-        return render_run(args.field, args.seed, args.frames, out, fps=args.fps, speed=args.speed)
+        return render_run(args.field, args.seed, args.frames, out, fps=args.fps, speed=args.speed, look=args.look)
     except FieldConfigError as exc:
         raise UsageError(str(exc)) from exc
 
@@ -178,6 +179,7 @@ def add_parser(sub) -> None:
     r.add_argument("--out", required=True, metavar="DIR", help="folder for rgb_i.png, depth_i.npy, mask_i.png and gt.csv")
     r.add_argument("--fps", type=float, default=30.0, help="camera frame rate (default 30)")
     r.add_argument("--speed", type=float, default=0.3, help="forward speed, m/s (default 0.3)")
+    add_look_option(r)
     r.set_defaults(func=cmd_sim_render)
     ds = simsub.add_parser(formatter_class=Help, name="dataset", help="a randomised training set in the CRDLD layout")
     ds.add_argument("--n", type=int, required=True, help="number of frames")
