@@ -147,20 +147,24 @@ def _histogram(masses: dict[float, float]) -> np.ndarray:
     return hist
 
 
-@pytest.mark.parametrize(("right_neighbour", "warned"), [(0.0, False), (2.0, False), (40.0, True)])
-def test_the_last_row_says_why_and_warns_of_a_row_seen_beyond_it(right_neighbour, warned):
+@pytest.mark.parametrize(
+    ("right_neighbour", "last", "warned"), [(0.0, True, False), (2.0, True, False), (15.0, True, True), (40.0, False, False)]
+)
+def test_the_last_row_says_why_and_a_row_seen_beyond_it_warns_or_keeps_the_field_going(right_neighbour, last, warned):
     """O_F sees the field edge wherever the outermost row has lost its plants: the operator is told
-    what made the row the last, and warned when a row was seen on the edge side over part of it
-    (the row stays the last: a real verge's boundary can look the same)."""
+    what made the row the last, warned when a little of a row was seen on the edge side (a tenth
+    of the other side's), and from a fifth on that row is taken for a row with gaps: the field
+    goes on, and the switch goes to it."""
     nav = make(initial_turn="left")
     nav.status.row_index = 1  # the next turn is to the right; O_F says the field ends on the right
     hist = _histogram({0.0: 200.0, 0.6: 100.0, -0.6: right_neighbour})
     nav.beside.add(hist)
     events: list[str] = []
     drive(nav, 0.0, eor_at(6.0, turn="left"), 400, events)
-    assert nav.switcher is not None and nav.switcher.plan.side == "right" and nav.switcher.plan.finish
-    assert any(e.startswith("row 2 is the last: O_F saw the field edge on the right on ") for e in events)
+    assert nav.switcher is not None and nav.switcher.plan.side == "right" and nav.switcher.plan.finish is last
+    assert any(e.startswith("row 2 is the last: O_F saw the field edge on the right on ") for e in events) is last
     assert any(e.startswith("warning: a row 0.6") and "to the right" in e for e in events) is warned
+    assert any("a row with gaps, not the field's edge: switching to it" in e for e in events) is (not last)
 
 
 def test_a_middle_row_is_not_the_last():

@@ -73,8 +73,6 @@ class FieldConfig(BaseModel):
         bad = [i for i in self.unsown_rows if not 0 < i < self.rows - 1]
         if bad:
             raise ValueError(f"unsown_rows {bad}: only rows inside the field (1 to {self.rows - 2}) can be left unsown")
-        if self.rows - len(self.unsown()) < 2:
-            raise ValueError("a field needs at least two sown rows")
         return self
 
     def unsown(self) -> list[int]:
