@@ -66,7 +66,9 @@ def main() -> int:
 def review(srv: Server, page, after: float) -> None:
     """Drive the run as an operator would (a takeover and release half-way), stop it after
     ``after`` seconds, and open its review page once the run's figures are in."""
-    wait_for(lambda: srv.state().get("recording") is not None, timeout=30)
+    if srv.state().get("mode") != "auto":
+        srv.post("/api/start", operator="screenshot")  # the page's Start may still be on its way
+    wait_for(lambda: srv.state().get("mode") == "auto" and srv.state().get("recording") is not None, timeout=60)
     run_id = srv.state()["recording"]
     time.sleep(after / 2)
     lease = srv.post("/api/takeover", operator="screenshot").json()["lease"]
