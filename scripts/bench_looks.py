@@ -34,18 +34,7 @@ from navigator.perception.pipeline import Detector  # noqa: E402
 from navigator.robot.protocols import Pose2D  # noqa: E402
 from navigator.robot.sim.field import generate_field, load_field_config  # noqa: E402
 from navigator.robot.sim.render import LOOKS, FieldRenderer  # noqa: E402
-
-HERE = Path(__file__).resolve().parent
-FIELDS = {
-    "paper-sugar-beet": "paper-sugar-beet",
-    "weedy": "weedy",
-    "gappy": "gappy",
-    "curved": "curved",
-    "narrow-short": str(HERE / "fields" / "narrow-short.toml"),
-    "wide-long": str(HERE / "fields" / "wide-long.toml"),
-    "long-rows": str(HERE / "fields" / "long-rows.toml"),
-    "tramlines": "tramlines",
-}
+from scripts.bench_trial import FIELDS  # noqa: E402  the trial benchmark's fields, tramlines among them
 
 
 def poses(f, frames: int):
