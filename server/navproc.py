@@ -355,17 +355,25 @@ def make_session(cfg: NavProcConfig):
     return session
 
 
+def warm_up(nav) -> None:
+    """Load the network and everything a run's start needs before the first step, not inside
+    the start command: importing rerun alone takes 0.9 s, and on a loaded machine a start that
+    did so stalled the state stream past the supervisor's 1 s heartbeat (killed at its start)."""
+    _ = nav.detector
+    import rerun  # noqa: F401  (navigator.record imports it only when a recorder is made)
+
+    import navigator.evaluate.trial  # noqa: F401
+    import navigator.perception.similarity  # noqa: F401  (made by the field behaviour at a start)
+    import navigator.record  # noqa: F401
+    import navigator.robot.robot  # noqa: F401
+
+
 async def _serve(conn, cfg: NavProcConfig) -> None:
     from server.runs import RunStore
 
     session = make_session(cfg)
     nav = session.navigator
-    # load the network and what a run needs (rerun, the scoring) before the first step, not
-    # inside a command: a start that imports them stalls the heartbeat for most of a second
-    _ = nav.detector
-    import navigator.evaluate.trial  # noqa: F401
-    import navigator.record  # noqa: F401
-
+    warm_up(nav)
     live = _live_stream(cfg, nav) if cfg.rerun_grpc_port else None
     robot = nav.robot
     k = robot.camera.intrinsics

@@ -115,7 +115,8 @@ def test_estop_latches_until_reset(srv):
 
 
 def test_recordings_are_listed_downloaded_and_readable(srv, tmp_path):
-    runs = wait_for(lambda: [r for r in srv.client.get("/api/recordings").json() if r["outcome"] != "running"], timeout=10)
+    # the outcome is written at the run's end, its figures after on a thread: wait for both
+    runs = wait_for(lambda: [r for r in srv.client.get("/api/recordings").json() if "coverage_pct" in r], timeout=20)
     r = runs[0]
     for key in ("id", "start", "field", "duration_s", "outcome", "coverage_pct", "rrd_bytes"):
         assert key in r, key
@@ -227,6 +228,35 @@ def test_a_hung_navigator_is_killed(tmp_path):
     cause, took, alive = asyncio.run(scenario())
     assert "not answering" in cause and "killed" in cause
     assert took < 1.6 and not alive
+
+
+START_IMPORTS = """
+import asyncio, sys
+from pathlib import Path
+from navigator.messages import Start
+from server.navproc import NavProcConfig, NavigatorLink, make_session, warm_up
+from server.runs import RunStore
+
+cfg = NavProcConfig(field="tiny", data=sys.argv[1])
+session = make_session(cfg)
+warm_up(session.navigator)
+link = NavigatorLink(None, session, cfg, RunStore(Path(cfg.data)), None, asyncio.Event())
+before = set(sys.modules)
+link.run = link._new_run()
+assert session.navigator.submit(Start()).accepted
+print(sorted(set(sys.modules) - before))
+"""
+
+
+def test_a_run_start_imports_nothing_after_the_warm_up(tmp_path):
+    """Importing rerun inside a start stalled the state stream for most of a second: on a
+    loaded machine past the 1 s heartbeat, and the navigator was killed at its start."""
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", START_IMPORTS, str(tmp_path)], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip() == "[]", out.stdout
 
 
 def test_a_navigator_that_crashes_at_start_is_reported(tmp_path):
