@@ -8,7 +8,16 @@ import pytest
 from navigator.robot.protocols import Pose2D
 from navigator.robot.sim.field import FieldConfig, generate_field
 from navigator.robot.sim.render import FieldRenderer
-from navigator.robot.sim.textures import BANK_PATH, TextureBankError, build_bank, load_bank, quilt, vegetation_mask
+from navigator.robot.sim.textures import (
+    BANK_PATH,
+    CANOPY_SHARE,
+    TextureBankError,
+    build_bank,
+    fit_to_canopy,
+    load_bank,
+    quilt,
+    vegetation_mask,
+)
 
 
 def _frames(look: str, seed: int = 3, k: int = 2):
@@ -46,6 +55,38 @@ def test_the_ground_truth_is_the_same_in_both_looks():
     pose = Pose2D(2.0, float(rr.field.row_y(2, 2.0)), 0.0)
     assert rr.ground_truth(pose) == rs.ground_truth(pose)
     assert real[0].plants.any()  # the plants are drawn from the sprites
+
+
+def _reach(sprite: np.ndarray, share: float = CANOPY_SHARE) -> float:
+    size = sprite.shape[0]
+    c = (size - 1) / 2
+    yy, xx = np.mgrid[:size, :size]
+    return float(np.quantile(np.hypot(xx - c, yy - c)[sprite[..., 3] > 127] / c, share))
+
+
+def test_sprites_are_drawn_to_the_canopy_radius():
+    bank = load_bank()
+    fitted = fit_to_canopy(bank.plants)
+    before = np.array([_reach(s) for s in bank.plants])
+    after = np.array([_reach(s) for s in fitted])
+    assert np.median(before) < 0.95  # cut with a margin: the plant fell short of its canopy
+    miss = np.abs(after[before < 1.0] - 1.0)
+    assert np.median(miss) < 0.03 and miss.max() < 0.1  # now it reaches it (to the pixel)
+    assert np.array_equal(fitted[before >= 1.0], bank.plants[before >= 1.0])  # never shrunk
+    # a disc of radius 0.5 is doubled; its colour is kept
+    disc = np.zeros((1, 48, 48, 4), np.uint8)
+    yy, xx = np.mgrid[:48, :48]
+    disc[0][np.hypot(xx - 23.5, yy - 23.5) < 12] = (40, 160, 30, 255)
+    big = fit_to_canopy(disc)[0]
+    assert abs(_reach(big) - 1.0) < 0.08 and tuple(big[24, 24]) == (40, 160, 30, 255)
+
+
+def test_the_real_look_draws_as_much_plant_as_the_stylised_one():
+    """The same plants, the same canopy radius: within a third of the stylised look's plant pixels."""
+    (real,), _ = _frames("real", k=1)
+    (styl,), _ = _frames("stylised", k=1)
+    share = real.plants.astype(bool).sum() / styl.plants.astype(bool).sum()
+    assert 0.67 < share < 1.5, share
 
 
 def test_quilting_covers_every_texel_and_wraps():

@@ -139,12 +139,12 @@ class FieldRenderer:
         soil, grass = _soil_texture(rng), _grass_texture(rng)  # drawn in either look: the depth noise after them stays the same
         self._sprites = None
         if look == "real":
-            from navigator.robot.sim.textures import load_bank, quilt
+            from navigator.robot.sim.textures import fit_to_canopy, load_bank, quilt
 
             bank = bank or load_bank()
             quilt_rng = np.random.default_rng(field.seed + 104729)
             soil, grass = quilt(bank.soil, TEX_SIZE, quilt_rng), quilt(bank.grass, TEX_SIZE, quilt_rng)
-            self._sprites = bank.plants
+            self._sprites = fit_to_canopy(bank.plants)
         # two texture levels (near, and blurred for far ground) as uint8 for cache-friendly lookups
         self._soil = (soil * 255).astype(np.uint8)
         self._soil_far = (cv2.GaussianBlur(soil, (0, 0), 3.0) * 255).astype(np.uint8)

@@ -64,6 +64,27 @@ def load_bank(path: Path | None = None) -> TextureBank:
     return bank
 
 
+CANOPY_SHARE = 0.95  # the share of a sprite's leaf pixels that lies within the plant's canopy radius
+
+
+def fit_to_canopy(sprites: np.ndarray, share: float = CANOPY_SHARE) -> np.ndarray:
+    """Each sprite zoomed about its centre so that ``share`` of its opaque pixels lie within the
+    inscribed circle: the renderer maps that circle to the plant's canopy radius, and a sprite
+    cut with its margin drew the plant at about 0.8 of its radius (half its leaf area)."""
+    n, size = len(sprites), sprites.shape[1]
+    c = (size - 1) / 2
+    yy, xx = np.mgrid[:size, :size]
+    radius = np.hypot(xx - c, yy - c) / c
+    out = np.empty_like(sprites)
+    for i in range(n):
+        opaque = sprites[i, ..., 3] > 127
+        reach = float(np.quantile(radius[opaque], share)) if opaque.any() else 1.0
+        zoom = 1.0 / min(max(reach, 0.5), 1.0)  # never shrunk; at most doubled
+        m = cv2.getRotationMatrix2D((c, c), 0.0, zoom)
+        out[i] = cv2.warpAffine(sprites[i], m, (size, size), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    return out
+
+
 def vegetation_mask(rgb: np.ndarray, exg: float = EXG) -> np.ndarray:
     f = rgb.astype(np.float32)
     total = f.sum(axis=-1) + 1e-3
