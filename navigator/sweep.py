@@ -294,6 +294,24 @@ def write_outputs(rows: list[dict], out: Path, meta: dict) -> dict:
 # -- on Ray (the edge) -----------------------------------------------------------------------------------
 
 
+def start_ray(ray, address: str | None, num_cpus: int | None, dashboard: bool) -> None:
+    """Connect to the cluster at ``address`` (``ray://HOST:PORT`` or a GCS ``HOST:PORT``), or start
+    a local Ray on loopback; one line (SweepError) when neither works."""
+    import warnings
+
+    try:
+        with warnings.catch_warnings():  # Ray's own warning repeats what the one line says
+            warnings.simplefilter("ignore", UserWarning)
+            if address:
+                ray.init(address=address, include_dashboard=dashboard, log_to_driver=False)
+            else:
+                ray.init(num_cpus=num_cpus, include_dashboard=dashboard, _node_ip_address="127.0.0.1", log_to_driver=False)
+    except Exception as exc:  # Ray's errors at start-up are ConnectionError, ValueError, TimeoutError or bare Exception
+        where = f"the Ray cluster at {address}" if address else "a local Ray"
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise SweepError(f"could not start {where}: {first}") from None
+
+
 def run_sweep(
     tasks: list[TrialTask],
     out: Path,
@@ -315,10 +333,7 @@ def run_sweep(
     rows = list(done.values())
     t0 = time.monotonic()
     if todo:
-        if address:
-            ray.init(address=address, include_dashboard=dashboard, log_to_driver=False)
-        else:
-            ray.init(num_cpus=num_cpus, include_dashboard=dashboard, _node_ip_address="127.0.0.1", log_to_driver=False)
+        start_ray(ray, address, num_cpus, dashboard)
         try:
             remote = ray.remote(num_cpus=1)(run_task)
             pending = {remote.remote(t, record_failures): t for t in todo}

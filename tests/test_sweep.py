@@ -112,3 +112,67 @@ def test_a_resumed_sweep_runs_nothing_again(ray_sweep):
     doc = json.loads((out / "sweep.json").read_text())
     assert doc["ran"] == 0 and doc["resumed"] == 8
     assert {p: p.stat().st_mtime_ns for p in (out / "trials").glob("*/trial.json")} == stamps
+
+
+def test_ray_that_cannot_start_is_one_line(monkeypatch, capsys, tmp_path):
+    ray = pytest.importorskip("ray", reason="the sweep runs on Ray (pip install 'ray>=2.40')")
+    from navigator.cli import main
+
+    def refuse(*args, **kwargs):
+        raise ConnectionError("ray client connection timeout\nmore lines of Ray's own")
+
+    monkeypatch.setattr(ray, "init", refuse)
+    argv = ["sweep", "--fields", "tiny", "--seeds", "0", "--corners", "S1", "--out", str(tmp_path / "s"), "--quiet"]
+    assert main([*argv, "--address", "ray://127.0.0.1:9"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["rownav: error: could not start the Ray cluster at ray://127.0.0.1:9: ray client connection timeout"]
+    assert main(argv) == 2
+    assert "could not start a local Ray" in capsys.readouterr().err
+
+
+def test_a_sweep_runs_on_a_ray_cluster_given_its_address(tmp_path):
+    """``--address ray://HOST:PORT``: the same trials on an existing cluster (a head on loopback)."""
+    pytest.importorskip("ray", reason="the sweep runs on Ray (pip install 'ray>=2.40')")
+    pytest.importorskip("grpc", reason="--address ray:// needs ray[client]")
+    import signal
+    import socket
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    from tests.serverutil import free_port
+
+    root = Path(__file__).resolve().parent.parent
+    client_port, gcs_port = free_port(), free_port()
+    env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0")
+    ray_cli = [sys.executable, "-c", "import sys; from ray.scripts.scripts import main; sys.exit(main())"]
+    head = subprocess.Popen(
+        [*ray_cli, "start", "--head", "--block", "--node-ip-address", "127.0.0.1", "--port", str(gcs_port),
+         "--ray-client-server-port", str(client_port), "--num-cpus", "1", "--include-dashboard", "false", "--disable-usage-stats"],
+        env=env, cwd=tmp_path, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    try:
+        t0 = time.monotonic()
+        while True:
+            with socket.socket() as s:
+                if s.connect_ex(("127.0.0.1", client_port)) == 0:
+                    break
+            assert head.poll() is None and time.monotonic() - t0 < 90, "the Ray head did not start"
+            time.sleep(0.5)
+        out = tmp_path / "sweep"
+        argv = ["sweep", "--fields", "tiny", "--seeds", "0", "--corners", "S1", "--address", f"ray://127.0.0.1:{client_port}"]
+        r = subprocess.run(
+            [sys.executable, "-m", "navigator.cli", *argv, "--out", str(out), "--quiet"],
+            cwd=root, env=env, capture_output=True, text=True, timeout=300,
+        )  # fmt: skip
+        assert r.returncode == 0, r.stderr[-2000:]
+        doc = json.loads((out / "sweep.json").read_text())
+        assert doc["ran"] == 1 and doc["fields"]["tiny"]["coverage_mean_pct"] == 100.0
+        assert (out / "trials" / "tiny-s0-S1" / "trial.json").exists()
+    finally:
+        os.killpg(head.pid, signal.SIGTERM)
+        try:
+            head.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            os.killpg(head.pid, signal.SIGKILL)

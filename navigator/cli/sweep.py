@@ -45,15 +45,20 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if bar is not None and resumed:
         bar.update(resumed)
         bar.set_postfix_str(f"{resumed} already done")
-    doc = run_sweep(
-        tasks,
-        out,
-        address=args.address,
-        num_cpus=args.cpus,
-        record_failures=args.record_failures,
-        dashboard=args.ray_dashboard,
-        progress=progress,
-    )
+    try:
+        doc = run_sweep(
+            tasks,
+            out,
+            address=args.address,
+            num_cpus=args.cpus,
+            record_failures=args.record_failures,
+            dashboard=args.ray_dashboard,
+            progress=progress,
+        )
+    except SweepError as exc:
+        if bar is not None:
+            bar.close()
+        raise UsageError(str(exc)) from None
     if bar is not None:
         bar.close()
     print(format_summary(doc))
