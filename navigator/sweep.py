@@ -305,7 +305,8 @@ def start_ray(ray, address: str | None, num_cpus: int | None, dashboard: bool) -
             if address:
                 ray.init(address=address, include_dashboard=dashboard, log_to_driver=False)
             else:
-                ray.init(num_cpus=num_cpus, include_dashboard=dashboard, _node_ip_address="127.0.0.1", log_to_driver=False)
+                # "local": a Ray of its own, never a cluster that `ray start` once left in /tmp/ray
+                ray.init(address="local", num_cpus=num_cpus, include_dashboard=dashboard, _node_ip_address="127.0.0.1", log_to_driver=False)
     except Exception as exc:  # Ray's errors at start-up are ConnectionError, ValueError, TimeoutError or bare Exception
         where = f"the Ray cluster at {address}" if address else "a local Ray"
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
