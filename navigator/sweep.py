@@ -309,8 +309,17 @@ def start_ray(ray, address: str | None, num_cpus: int | None, dashboard: bool) -
                 ray.init(address="local", num_cpus=num_cpus, include_dashboard=dashboard, _node_ip_address="127.0.0.1", log_to_driver=False)
     except Exception as exc:  # Ray's errors at start-up are ConnectionError, ValueError, TimeoutError or bare Exception
         where = f"the Ray cluster at {address}" if address else "a local Ray"
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise SweepError(f"could not start {where}: {first}") from None
+        raise SweepError(f"could not start {where}: {ray_reason(exc)}") from None
+
+
+def ray_reason(exc: BaseException) -> str:
+    """Ray's start-up error in one line: its first line, and the last one where the first is
+    only a heading (a client's "Initialization failure from server:" then the server's traceback)."""
+    lines = [ln.strip() for ln in str(exc).strip().splitlines() if ln.strip()]
+    if not lines:
+        return type(exc).__name__
+    first, last = lines[0], lines[-1]
+    return f"{first} {last}" if first.endswith(":") and last != first else first
 
 
 def run_sweep(

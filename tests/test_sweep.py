@@ -128,3 +128,70 @@ def test_ray_that_cannot_start_is_one_line(monkeypatch, capsys, tmp_path):
     assert err == ["rownav: error: could not start the Ray cluster at ray://127.0.0.1:9: ray client connection timeout"]
     assert main(argv) == 2
     assert "could not start a local Ray" in capsys.readouterr().err
+
+
+def test_ray_reason_keeps_the_server_side_cause():
+    from navigator.sweep import ray_reason
+
+    server = ConnectionAbortedError("Initialization failure from server:\nTraceback (most recent call last):\n  File x\nRuntimeError: Starting Ray client server failed.\n")
+    assert ray_reason(server) == "Initialization failure from server: RuntimeError: Starting Ray client server failed."
+    assert ray_reason(TimeoutError("")) == "TimeoutError"
+
+
+def test_a_sweep_runs_on_a_ray_cluster_given_its_address():
+    """``--address ray://HOST:PORT``: the same trials on an existing cluster (a head on loopback,
+    in a temporary directory of its own, so no ``/tmp/ray`` cluster file is left for later runs)."""
+    pytest.importorskip("ray", reason="the sweep runs on Ray (pip install 'ray>=2.40')")
+    pytest.importorskip("grpc", reason="--address ray:// needs ray[client]")
+    import shutil
+    import signal
+    import socket
+    import subprocess
+    import sys
+    import tempfile
+    import time
+    from pathlib import Path
+
+    from tests.serverutil import free_port
+
+    root = Path(__file__).resolve().parent.parent
+    temp = Path(tempfile.mkdtemp(prefix="rayh", dir="/tmp"))  # short: Ray's socket paths live under it
+    client_port, gcs_port = free_port(), free_port()
+    # a loaded 2-core machine may need more than Ray's 30 s to start the per-client server
+    env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0", RAY_CLIENT_SERVER_CHECK_CHANNEL_TIMEOUT_S="120")
+    ray_cli = [sys.executable, "-c", "import sys; from ray.scripts.scripts import main; sys.exit(main())"]
+    head = subprocess.Popen(
+        [*ray_cli, "start", "--head", "--block", "--node-ip-address", "127.0.0.1", "--port", str(gcs_port), "--temp-dir", str(temp),
+         "--ray-client-server-port", str(client_port), "--num-cpus", "1", "--include-dashboard", "false", "--disable-usage-stats"],
+        env=env, cwd=temp, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+
+    def head_logs() -> str:
+        logs = sorted(temp.glob("session_*/logs/ray_client_server*"))
+        return "\n".join(f"--- {p.name}\n{p.read_text(errors='replace')[-1500:]}" for p in logs)
+
+    try:
+        t0 = time.monotonic()
+        while True:
+            with socket.socket() as s:
+                if s.connect_ex(("127.0.0.1", client_port)) == 0:
+                    break
+            assert head.poll() is None and time.monotonic() - t0 < 120, "the Ray head did not start"
+            time.sleep(0.5)
+        out = temp / "sweep"
+        argv = ["sweep", "--fields", "tiny", "--seeds", "0", "--corners", "S1", "--address", f"ray://127.0.0.1:{client_port}"]
+        r = subprocess.run(
+            [sys.executable, "-m", "navigator.cli", *argv, "--out", str(out), "--quiet"],
+            cwd=root, env=env, capture_output=True, text=True, timeout=400,
+        )  # fmt: skip
+        assert r.returncode == 0, r.stderr[-2000:] + head_logs()
+        doc = json.loads((out / "sweep.json").read_text())
+        assert doc["ran"] == 1 and doc["fields"]["tiny"]["coverage_mean_pct"] == 100.0
+        assert (out / "trials" / "tiny-s0-S1" / "trial.json").exists()
+    finally:
+        os.killpg(head.pid, signal.SIGTERM)
+        try:
+            head.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            os.killpg(head.pid, signal.SIGKILL)
+        shutil.rmtree(temp, ignore_errors=True)
