@@ -133,7 +133,8 @@ def test_ray_that_cannot_start_is_one_line(monkeypatch, capsys, tmp_path):
 def test_ray_reason_keeps_the_server_side_cause():
     from navigator.sweep import ray_reason
 
-    server = ConnectionAbortedError("Initialization failure from server:\nTraceback (most recent call last):\n  File x\nRuntimeError: Starting Ray client server failed.\n")
+    trace = "Traceback (most recent call last):\n  File x\nRuntimeError: Starting Ray client server failed.\n"
+    server = ConnectionAbortedError("Initialization failure from server:\n" + trace)
     assert ray_reason(server) == "Initialization failure from server: RuntimeError: Starting Ray client server failed."
     assert ray_reason(TimeoutError("")) == "TimeoutError"
 
