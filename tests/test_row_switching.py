@@ -234,3 +234,41 @@ def test_without_a_reference_image_the_row_is_left_on_odometry():
     assert "no reference image of the row's end: end of row by odometry" in events
     b = dict((s.value, p) for s, p in sw.transitions)["B"]
     assert b.x + RowSwitchConfig().robot_length / 2 == pytest.approx(6.0, abs=0.05)
+
+
+def test_a_row_end_seen_short_of_the_headland_is_driven_on_to_it():
+    """Rows end on a common headland line: an end seen well short of where the earlier row on this
+    headland ended is the camera missing the last plants (the real look among weeds), and turning
+    there runs over them. Within the tolerance (one missing last seed), the end seen is believed."""
+    tol = RowSwitchConfig().headland_tolerance
+    half = RowSwitchConfig().robot_length / 2
+    for seen, headland, front, noted in ((5.6, 6.0, 6.0 - tol, True), (5.9, 6.0, 5.9, False), (6.0, None, 6.0, False)):
+        sw = RowSwitcher(plan(eor_along=seen, headland_end=headland, reference=False))
+        states, events = run(sw, IdealRobot(Pose2D(3.2, 0.0, 0.0)), good_script())
+        assert states[-1] is S.DONE
+        b = dict((s.value, p) for s, p in sw.transitions)["B"]
+        assert b.x + half == pytest.approx(front, abs=0.05), (seen, headland)
+        short = [e for e in events if "short of where the rows ended on this headland" in e]
+        assert len(short) == (1 if noted else 0), events
+        if noted:
+            assert f"row end seen {headland - seen:.2f} m short" in short[0]
+
+
+def test_the_headland_is_where_the_last_row_driven_the_same_way_ended():
+    from navigator.behaviour.switch_supervisor import SwitchSupervisor
+
+    sup = SwitchSupervisor(RowSwitchConfig(), reentry_gate=0.5, heading_gate_deg=15.0)
+    first = plan(eor_along=6.0, reference=False)
+    assert sup.begin(first).plan.headland_end is None
+    robot = IdealRobot(Pose2D(3.2, 0.0, 0.0))
+    for _ in range(2000):
+        extra = good_script()(sup.switcher.state, robot.pose)
+        result = sup.step(SwitchInput(DT, robot.pose, **extra))
+        if result.ended is not None:
+            break
+        robot.apply(result.output.cmd)
+    assert result.ended.state is S.DONE
+    back = plan(row_heading=math.pi, origin=(7.0, 0.6), eor_along=6.5)  # the next row, driven back: the other headland
+    assert sup.begin(back).plan.headland_end is None
+    again = plan(origin=(0.5, 1.2), eor_along=5.0)  # two rows over, driven the same way: 6 m from x = 0, so 5.5 from its origin
+    assert sup.begin(again).plan.headland_end == pytest.approx(5.5)

@@ -8,7 +8,8 @@ active while the robot works towards it:
                       with it d_r; keep following the row meanwhile            -> B
     B_EXIT_ROW        drive on until the SIFT similarity to the reference image (the ground
                       below the EOR line at A) drops, then the camera's blind zone on
-                      odometry: the robot's front is at the EOR                -> C
+                      odometry: the robot's front is at the EOR (never earlier than
+                      where the earlier row on this headland ended, less a tolerance) -> C
     C_ENTER_HEADLAND  drive the robot's length on odometry                     -> D (-> DONE on the last row)
     D_TURN_1          turn 90° towards the next row                            -> E
     E_CROSS           drive until the robot is d_r across from the row it left: the sideways
@@ -91,6 +92,9 @@ class RowSwitchConfig:
     reentry_frames: int = 6  # A: frames to look for R before using the fallback d_r
     dr_range: tuple[float, float] = (0.25, 1.6)  # plausible d_r, m
     dr_spacing_tolerance: float = 0.3  # a d_r this share off the row spacing seen in the rows is not the next row
+    # m: a row end seen this much short of where the earlier rows ended on its headland is its last
+    # plants unseen, not a shorter row (one missing last seed, 0.16-0.2 m, is believed)
+    headland_tolerance: float = 0.2
     row_frames: int = 3  # G: frames in a row with the row found
     inside: float = 0.3  # G: m inside the row (past the EOR line) to count as entered
     reentry_search: float = 3.0  # G: m driven without finding the row before giving up
@@ -113,6 +117,7 @@ class SwitchPlan:
     spacing: float | None = None  # row spacing seen from inside the rows: a d_r far from it is the row beyond a gap
     cross_scale: float = 1.0  # E drives d_r * this on odometry: the wheels' slip on the headland, learnt from earlier switches
     rows_across: int = 1  # the next sown row lies this many spacings across (more beyond a tramline's unsown rows)
+    headland_end: float | None = None  # along-row coordinate where the nearest earlier row on this headland ended (None: none yet)
 
     @property
     def expected_dr(self) -> float | None:
@@ -167,6 +172,7 @@ class RowSwitcher:
         self._rows_seen = 0
         self._g_start_along: float | None = None
         self._eor_refined: float | None = None
+        self._short_end_noted = False
         self.row_line = plan.row_line
 
     # -- row frame -------------------------------------------------------------------------
@@ -191,8 +197,27 @@ class RowSwitcher:
         return self.eor_along - c.robot_length / 2 + c.robot_length + c.clearance
 
     @property
-    def eor_along(self) -> float:
+    def eor_seen(self) -> float:
+        """The row's end as the camera saw it: the confirmed EOR, or its closer looks."""
         return self.plan.eor_along if self._eor_refined is None else self._eor_refined
+
+    @property
+    def eor_floor(self) -> float | None:
+        """The earliest the row may end: rows end on a common headland line, so an end seen well
+        short of where the earlier row on this headland ended is the camera missing the last
+        plants (small, or lost among weeds), and turning there would run over them."""
+        end = self.plan.headland_end
+        return None if end is None else end - self.config.headland_tolerance
+
+    @property
+    def eor_along(self) -> float:
+        floor = self.eor_floor
+        return self.eor_seen if floor is None else max(self.eor_seen, floor)
+
+    @property
+    def end_seen_short(self) -> bool:
+        floor = self.eor_floor
+        return floor is not None and self.eor_seen < floor
 
     def refine_eor(self, eor_along: float) -> None:
         """A closer look at the row's end while it is still in view (A, B before the drop):
@@ -259,6 +284,15 @@ class RowSwitcher:
         limit = c.timeouts.get(self.state.value)
         if limit is not None and self.state_time > limit:
             return self._fail(p, f"row switch {self.state.value}: timed out after {limit:.0f} s")
+        if self.end_seen_short and not self._short_end_noted and self.state in (RowSwitchState.A_EOR_DETECTED, RowSwitchState.B_EXIT_ROW):
+            self._short_end_noted = True
+            out = self._step_state(inp)
+            short = self.plan.headland_end - self.eor_seen  # type: ignore[operator]
+            note = f"row end seen {short:.2f} m short of where the rows ended on this headland: on to {c.headland_tolerance:.2f} m of it"
+            return SwitchOutput(out.cmd, out.state, note if out.event is None else f"{out.event}; {note}", out.failure)
+        return self._step_state(inp)
+
+    def _step_state(self, inp: SwitchInput) -> SwitchOutput:
         handlers = {
             RowSwitchState.A_EOR_DETECTED: self._find_reentry,
             RowSwitchState.B_EXIT_ROW: self._exit_row,

@@ -4,7 +4,7 @@ machine what it needs from each frame, and learns from each switch for the next.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -12,6 +12,7 @@ from navigator.behaviour.row_line import RowOffset, offset_from_line
 from navigator.behaviour.row_switching import RowSwitchConfig, RowSwitcher, RowSwitchState, SwitchInput, SwitchOutput, SwitchPlan
 from navigator.events import Event
 from navigator.geometry import RowPose
+from navigator.robot.protocols import wrap_angle
 
 
 @dataclass(frozen=True)
@@ -37,6 +38,7 @@ class SwitchSupervisor:
         self.cross_scales: list[float] = []
         self._eor_along: list[float] = []  # this switch's looks at the row's end from inside it
         self._shortfall: list[float] = []  # where the next row was seen from the headland, across
+        self._ends: list[tuple[float, float, float]] = []  # where earlier rows ended: x, y and row heading (odometry frame)
         self._gate_reported = False
 
     @property
@@ -54,8 +56,16 @@ class SwitchSupervisor:
     def cross_scale(self) -> float:
         return float(np.clip(np.median(self.cross_scales), 0.8, 1.3)) if self.cross_scales else 1.0
 
+    def headland_end(self, plan: SwitchPlan) -> float | None:
+        """Where the nearest earlier row that ended on this row's headland (the last one driven the
+        same way) ended, projected on this row: its along-row coordinate (None: none yet)."""
+        for x, y, heading in reversed(self._ends):
+            if math.cos(wrap_angle(heading - plan.row_heading)) > 0.9:
+                return plan.row_line.along((x, y))
+        return None
+
     def begin(self, plan: SwitchPlan) -> RowSwitcher:
-        self.switcher = RowSwitcher(plan, self.config)
+        self.switcher = RowSwitcher(replace(plan, headland_end=self.headland_end(plan)), self.config)
         self._eor_along = []
         self._gate_reported = False
         return self.switcher
@@ -110,6 +120,7 @@ class SwitchSupervisor:
         self.switcher = None
         if sw.state is RowSwitchState.DONE:
             self._learn_crossing(sw)
+            self._ends.append((*sw.row_line.at(sw.eor_along), sw.plan.row_heading))
         return SwitchResult(out, entered_g, sw)
 
     def _learn_crossing(self, sw: RowSwitcher) -> None:
