@@ -38,8 +38,7 @@ def run(sw: RowSwitcher, robot: IdealRobot, script, max_steps=2000):
     for _ in range(max_steps):
         extra = script(sw.state, robot.pose)
         out = sw.step(SwitchInput(DT, robot.pose, **extra))
-        if out.event:
-            events.append(out.event)
+        events.extend(e for e in (out.event, out.warning) if e)
         if states[-1] != out.state:
             states.append(out.state)
         if not sw.active:
@@ -251,7 +250,7 @@ def test_a_row_end_seen_short_of_the_headland_is_driven_on_to_it():
         short = [e for e in events if "short of where the rows ended on this headland" in e]
         assert len(short) == (1 if noted else 0), events
         if noted:
-            assert f"row end seen {headland - seen:.2f} m short" in short[0]
+            assert short[0].startswith(f"warning: row end seen {headland - seen:.2f} m short")
 
 
 def test_the_headland_is_where_the_last_row_driven_the_same_way_ended():

@@ -331,6 +331,8 @@ class FieldNavigator:
         st.d_r = sw.d_r
         if out.event:
             events.append(Event(out.event))
+        if out.warning:
+            events.append(OperatorWarning(out.warning))
         if result.entered_g:
             self.follower.reset()
         if result.ended is None:

@@ -146,6 +146,7 @@ class SwitchOutput:
     state: RowSwitchState
     event: str | None = None
     failure: str | None = None
+    warning: str | None = None  # for the operator to look at (the camera missed the row's last plants)
 
 
 class RowSwitcher:
@@ -288,8 +289,8 @@ class RowSwitcher:
             self._short_end_noted = True
             out = self._step_state(inp)
             short = self.plan.headland_end - self.eor_seen  # type: ignore[operator]
-            note = f"row end seen {short:.2f} m short of where the rows ended on this headland: on to {c.headland_tolerance:.2f} m of it"
-            return SwitchOutput(out.cmd, out.state, note if out.event is None else f"{out.event}; {note}", out.failure)
+            note = f"warning: row end seen {short:.2f} m short of where the rows ended on this headland (last plants unseen?)"
+            return SwitchOutput(out.cmd, out.state, out.event, out.failure, f"{note}: on to {c.headland_tolerance:.2f} m of it")
         return self._step_state(inp)
 
     def _step_state(self, inp: SwitchInput) -> SwitchOutput:
