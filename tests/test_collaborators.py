@@ -223,7 +223,7 @@ def test_in_g_only_the_next_row_passes_the_gate_and_the_operator_is_told_once():
 
 
 def test_the_planned_path_is_the_switchers_own_plan():
-    plan = SwitchPlan("left", 0.0, (0.0, 0.0), 6.0, 1.2, spacing=0.6)
+    plan = SwitchPlan("left", 0.0, (0.0, 0.0), 6.0, 1.2, spacing=0.6, headland_end=6.0)  # an end checked against its headland
     sw = RowSwitcher(plan)
     c = sw.config
     path = planned_path(sw, Pose2D(3.2, 0.0, 0.0))

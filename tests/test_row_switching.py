@@ -14,7 +14,8 @@ DT = 0.1
 
 
 def plan(**kw) -> SwitchPlan:
-    base = dict(side="left", row_heading=0.0, origin=(0.0, 0.0), eor_along=6.0, bottom_view=1.24)
+    """A switch whose row ended where the earlier row on its headland did (the usual case)."""
+    base = dict(side="left", row_heading=0.0, origin=(0.0, 0.0), eor_along=6.0, bottom_view=1.24, headland_end=6.0)
     base.update(kw)
     return SwitchPlan(**base)
 
@@ -241,7 +242,7 @@ def test_a_row_end_seen_short_of_the_headland_is_driven_on_to_it():
     there runs over them. Within the tolerance (one missing last seed), the end seen is believed."""
     tol = RowSwitchConfig().headland_tolerance
     half = RowSwitchConfig().robot_length / 2
-    for seen, headland, front, noted in ((5.6, 6.0, 6.0 - tol, True), (5.9, 6.0, 5.9, False), (6.0, None, 6.0, False)):
+    for seen, headland, front, noted in ((5.6, 6.0, 6.0 - tol, True), (5.9, 6.0, 5.9, False), (5.9, 5.9, 5.9, False)):
         sw = RowSwitcher(plan(eor_along=seen, headland_end=headland, reference=False))
         states, events = run(sw, IdealRobot(Pose2D(3.2, 0.0, 0.0)), good_script())
         assert states[-1] is S.DONE
@@ -271,3 +272,18 @@ def test_the_headland_is_where_the_last_row_driven_the_same_way_ended():
     assert sup.begin(back).plan.headland_end is None
     again = plan(origin=(0.5, 1.2), eor_along=5.0)  # two rows over, driven the same way: 6 m from x = 0, so 5.5 from its origin
     assert sup.begin(again).plan.headland_end == pytest.approx(5.5)
+
+
+def test_the_first_row_to_end_on_a_headland_leaves_it_the_tolerance_further():
+    """No earlier row ended on this headland: the end seen cannot be checked, so B drives the
+    tolerance past it (headland room, not the last plants, pays for an early look)."""
+    tol = RowSwitchConfig().headland_tolerance
+    half = RowSwitchConfig().robot_length / 2
+    sw = RowSwitcher(plan(headland_end=None, reference=False))
+    assert sw.unchecked_margin == tol
+    states, events = run(sw, IdealRobot(Pose2D(3.2, 0.0, 0.0)), good_script())
+    assert states[-1] is S.DONE and not any("short of where" in e for e in events)
+    poses = dict((s.value, p) for s, p in sw.transitions)
+    assert poses["B"].x + half == pytest.approx(6.0 + tol, abs=0.05)
+    assert poses["C"].x == pytest.approx(sw.exit_along, abs=0.05)
+    assert RowSwitcher(plan()).unchecked_margin == 0.0

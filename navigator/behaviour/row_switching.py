@@ -9,7 +9,8 @@ active while the robot works towards it:
     B_EXIT_ROW        drive on until the SIFT similarity to the reference image (the ground
                       below the EOR line at A) drops, then the camera's blind zone on
                       odometry: the robot's front is at the EOR (never earlier than
-                      where the earlier row on this headland ended, less a tolerance) -> C
+                      where the earlier row on this headland ended, less a tolerance;
+                      that tolerance past it on the first row to end there)   -> C
     C_ENTER_HEADLAND  drive the robot's length on odometry                     -> D (-> DONE on the last row)
     D_TURN_1          turn 90° towards the next row                            -> E
     E_CROSS           drive until the robot is d_r across from the row it left: the sideways
@@ -192,10 +193,18 @@ class RowSwitcher:
         return self.row_line.shifted(self.sign * self.d_r).reversed()
 
     @property
+    def unchecked_margin(self) -> float:
+        """How much further than the end seen B drives when no row has ended on this headland
+        yet (the first row to end on each): its end cannot be checked against the headland line,
+        so the error that check would allow is given to the headland, not to the last plants."""
+        return self.config.headland_tolerance if self.plan.headland_end is None else 0.0
+
+    @property
     def exit_along(self) -> float:
-        """Where (along the row) C ends: the robot's front at the EOR, then its length and the clearance."""
+        """Where (along the row) C ends: the robot's front at the EOR (plus the margin of an
+        unchecked end), then its length and the clearance."""
         c = self.config
-        return self.eor_along - c.robot_length / 2 + c.robot_length + c.clearance
+        return self.eor_along + self.unchecked_margin - c.robot_length / 2 + c.robot_length + c.clearance
 
     @property
     def eor_seen(self) -> float:
@@ -368,7 +377,7 @@ class RowSwitcher:
             if self._drop_along is None and a > self.expected_drop_along + c.similarity_max_extra:
                 self._drop_along = a
                 event = "similarity did not drop: end of row by odometry"
-        if self._drop_along is not None and a >= self._drop_along + self.plan.bottom_view - c.robot_length / 2:
+        if self._drop_along is not None and a >= self._drop_along + self.plan.bottom_view - c.robot_length / 2 + self.unchecked_margin:
             self.enter(RowSwitchState.C_ENTER_HEADLAND, p)
             return SwitchOutput(self._hold_line(p, self.plan.row_heading, 0.0, c.exit_speed), self.state, event or "at the end of the row")
         return SwitchOutput(self._follow_or_hold(inp, c.exit_speed), self.state, event)
