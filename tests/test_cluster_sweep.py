@@ -3,7 +3,7 @@
 Both forms of the address: the head's GCS (``HOST:PORT``, the sweep joins as a driver) and Ray's
 client (``ray://HOST:PORT``). The client form runs only with ``ROWNAV_RAY_CLIENT_TEST=1``: on this
 2-core machine under load, Ray's client server failed to start its per-client server within
-120 s in 3 of 8 runs (Ray's "Initialization failure from server", that server's log empty), which
+120 s in 4 of 9 runs (Ray's "Initialization failure from server", that server's log empty), which
 would fail CI for a cause inside Ray.
 """
 
