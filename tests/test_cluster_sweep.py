@@ -43,10 +43,11 @@ def test_a_sweep_runs_on_a_ray_cluster_given_its_address(form):
     # a loaded 2-core machine may need more than Ray's 30 s to start the per-client server
     env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0", RAY_CLIENT_SERVER_CHECK_CHANNEL_TIMEOUT_S="120")
     ray_cli = [sys.executable, "-c", "import sys; from ray.scripts.scripts import main; sys.exit(main())"]
+    head_out = (temp / "head.out").open("w")
     head = subprocess.Popen(
         [*ray_cli, "start", "--head", "--block", "--node-ip-address", "127.0.0.1", "--port", str(gcs_port), "--temp-dir", str(temp),
          "--ray-client-server-port", str(client_port), "--num-cpus", "1", "--include-dashboard", "false", "--disable-usage-stats"],
-        env=env, cwd=temp, start_new_session=True, stdout=(temp / "head.out").open("w"), stderr=subprocess.STDOUT,
+        env=env, cwd=temp, start_new_session=True, stdout=head_out, stderr=subprocess.STDOUT,
     )  # fmt: skip
 
     def head_logs() -> str:
@@ -75,4 +76,5 @@ def test_a_sweep_runs_on_a_ray_cluster_given_its_address(form):
             head.wait(timeout=30)
         except subprocess.TimeoutExpired:
             os.killpg(head.pid, signal.SIGKILL)
+        head_out.close()
         shutil.rmtree(temp, ignore_errors=True)
