@@ -14,6 +14,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -294,6 +295,24 @@ def write_outputs(rows: list[dict], out: Path, meta: dict) -> dict:
 # -- on Ray (the edge) -----------------------------------------------------------------------------------
 
 
+# Ray swaps a loopback node address for the machine's own one unless multi-node clusters are off
+# (its switch for Windows and macOS); a local sweep is one node, so off puts every Ray server on 127.0.0.1
+LOCAL_RAY_ENV = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"}
+
+
+def import_ray(address: str | None):
+    """Ray, with its usage reports off and, for a local sweep (no ``address``), on loopback only.
+
+    Ray reads these variables when it is first imported, so a process that imported Ray earlier
+    keeps its setting; ``rownav sweep`` imports it here first."""
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # Ray reports usage to the internet unless told not to
+    if not address:
+        os.environ.update(LOCAL_RAY_ENV)
+    import ray
+
+    return ray
+
+
 def start_ray(ray, address: str | None, num_cpus: int | None, dashboard: bool) -> None:
     """Connect to the cluster at ``address`` (``ray://HOST:PORT`` or a GCS ``HOST:PORT``), or start
     a local Ray on loopback; one line (SweepError) when neither works."""
@@ -332,11 +351,7 @@ def run_sweep(
     progress: Callable[[int, int, float], None] | None = None,
 ) -> dict:
     """Run what is not finished yet in ``out`` as Ray tasks, then write the sweep's files."""
-    import os
-
-    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # Ray reports usage to the internet unless told not to
-    import ray
-
+    ray = import_ray(address)
     out.mkdir(parents=True, exist_ok=True)
     done = {t.key: r for t in tasks if (r := finished(out, t)) is not None}
     todo = [t for t in tasks if t.key not in done]

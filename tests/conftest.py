@@ -1,11 +1,17 @@
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
 
 from navigator.paths import shared_dataset
 from navigator.perception.segment import DEFAULT_ONNX
+from navigator.sweep import LOCAL_RAY_ENV
+
+# set before any test imports Ray: every Ray the tests start (local sweeps, the cluster test's
+# head and its drivers) is one node on 127.0.0.1
+os.environ.update(LOCAL_RAY_ENV, RAY_USAGE_STATS_ENABLED="0")
 
 
 @pytest.fixture(scope="session")

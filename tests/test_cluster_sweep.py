@@ -1,10 +1,12 @@
 """`rownav sweep --address ...` on an existing Ray cluster (a head started on this machine).
 
 Both forms of the address: the head's GCS (``HOST:PORT``, the sweep joins as a driver) and Ray's
-client (``ray://HOST:PORT``). The client form runs only with ``ROWNAV_RAY_CLIENT_TEST=1``: on this
-2-core machine under load, Ray's client server failed to start its per-client server within
-120 s in 4 of 9 runs (Ray's "Initialization failure from server", that server's log empty), which
-would fail CI for a cause inside Ray.
+client (``ray://HOST:PORT``). The head, and every Ray the tests start, is one node on 127.0.0.1
+(``LOCAL_RAY_ENV``, set in conftest), and the test checks that the head listens on loopback only.
+The client form runs only with ``ROWNAV_RAY_CLIENT_TEST=1``: on this 2-core machine under load,
+Ray's client server failed to start its per-client server within 120 s in 4 of 9 runs with the
+head on the machine's address and 2 of 10 with it on loopback (Ray's "Initialization failure from
+server", that server's log empty), which would fail CI for a cause inside Ray.
 """
 
 from __future__ import annotations
@@ -59,6 +61,13 @@ def test_a_sweep_runs_on_a_ray_cluster_given_its_address(form):
         while "Ray runtime started" not in (temp / "head.out").read_text(errors="replace"):  # the head's own word that it is up
             assert head.poll() is None and time.monotonic() - t0 < 120, "the Ray head did not start"
             time.sleep(0.5)
+        import psutil
+
+        from tests.test_sweep import loopback
+
+        tree = [psutil.Process(head.pid), *psutil.Process(head.pid).children(recursive=True)]
+        listening = {(p.name(), c.laddr.ip) for p in tree for c in p.net_connections(kind="inet") if c.status == psutil.CONN_LISTEN}
+        assert listening and all(loopback(ip) for _, ip in listening), listening  # the head is on 127.0.0.1 alone
         address = f"ray://127.0.0.1:{client_port}" if form == "client" else f"127.0.0.1:{gcs_port}"
         out = temp / "sweep"
         argv = ["sweep", "--fields", "tiny", "--seeds", "0", "--corners", "S1", "--address", address]

@@ -137,3 +137,47 @@ def test_ray_reason_keeps_the_server_side_cause():
     server = ConnectionAbortedError("Initialization failure from server:\n" + trace)
     assert ray_reason(server) == "Initialization failure from server: RuntimeError: Starting Ray client server failed."
     assert ray_reason(TimeoutError("")) == "TimeoutError"
+
+
+def test_a_local_sweep_ray_listens_on_loopback_only():
+    """Every Ray server a local sweep starts (GCS, raylet, agents, workers) listens on 127.0.0.1:
+    Ray alone would swap the loopback address it is given for the machine's own."""
+    pytest.importorskip("ray", reason="the sweep runs on Ray (pip install 'ray>=2.40')")
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from navigator.sweep import LOCAL_RAY_ENV
+
+    probe = (
+        "import json, psutil\n"
+        "from navigator.sweep import import_ray, start_ray\n"
+        "ray = import_ray(None)\n"
+        "start_ray(ray, None, 1, False)\n"
+        "ray.get(ray.remote(lambda: 1).remote())\n"  # a worker is up too
+        "seen = set()\n"
+        "for p in psutil.Process().children(recursive=True):\n"
+        "    try:\n"
+        "        conns = p.net_connections(kind='inet')\n"
+        "    except psutil.Error:\n"
+        "        continue\n"
+        "    seen |= {(p.name(), c.laddr.ip) for c in conns if c.status == psutil.CONN_LISTEN}\n"
+        "node = ray.nodes()[0]['NodeManagerAddress']\n"
+        "ray.shutdown()\n"
+        "print(json.dumps({'node': node, 'listening': sorted(seen)}))\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k not in LOCAL_RAY_ENV}  # as a user's shell has it
+    root = Path(__file__).resolve().parent.parent
+    r = subprocess.run([sys.executable, "-c", probe], cwd=root, env=env, capture_output=True, text=True, timeout=180)
+    assert r.returncode == 0, r.stderr[-2000:]
+    found = json.loads(r.stdout.strip().splitlines()[-1])
+    assert found["node"] == "127.0.0.1"
+    assert found["listening"], "no Ray server found listening"
+    assert all(loopback(ip) for _, ip in found["listening"]), found["listening"]
+
+
+def loopback(ip: str) -> bool:
+    import ipaddress
+
+    addr = ipaddress.ip_address(ip)
+    return (getattr(addr, "ipv4_mapped", None) or addr).is_loopback

@@ -25,10 +25,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     check_look(args.look)
     if args.cpus is not None and args.cpus < 1:
         raise UsageError("--cpus must be at least 1")
-    try:
-        import ray  # noqa: F401
-    except ImportError:
-        raise UsageError("rownav sweep needs Ray: pip install 'ray>=2.40'") from None
+    import importlib.util
+
+    if importlib.util.find_spec("ray") is None:  # not imported here: Ray reads its settings on first import (import_ray)
+        raise UsageError("rownav sweep needs Ray: pip install 'ray>=2.40'")
     bar = None
     if not args.quiet:
         from tqdm import tqdm
