@@ -15,6 +15,8 @@ import csv
 import json
 import math
 import os
+import signal
+import threading
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -341,6 +343,18 @@ def ray_reason(exc: BaseException) -> str:
     return f"{first} {last}" if first.endswith(":") and last != first else first
 
 
+def as_interrupt(signum: int):
+    """Make ``signum`` end the sweep as Ctrl-C does (the finished trials are written); the handler
+    it replaces, or None off the main thread, where no handler can be set."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def interrupt(signum, frame) -> None:
+        raise KeyboardInterrupt
+
+    return signal.signal(signum, interrupt)
+
+
 def run_sweep(
     tasks: list[TrialTask],
     out: Path,
@@ -350,15 +364,20 @@ def run_sweep(
     dashboard: bool = False,
     progress: Callable[[int, int, float], None] | None = None,
 ) -> dict:
-    """Run what is not finished yet in ``out`` as Ray tasks, then write the sweep's files."""
+    """Run what is not finished yet in ``out`` as Ray tasks, then write the sweep's files.
+
+    Interrupted (Ctrl-C, or SIGTERM through the CLI), it still writes them for the trials
+    finished so far, with ``missing`` counting the rest: running it again finishes those."""
     ray = import_ray(address)
     out.mkdir(parents=True, exist_ok=True)
     done = {t.key: r for t in tasks if (r := finished(out, t)) is not None}
     todo = [t for t in tasks if t.key not in done]
     rows = list(done.values())
     t0 = time.monotonic()
+    ran = 0
     if todo:
         start_ray(ray, address, num_cpus, dashboard)
+        previous = as_interrupt(signal.SIGTERM)  # after ray.init, which sets a SIGTERM handler of its own
         try:
             remote = ray.remote(num_cpus=1)(run_task)
             pending = {remote.remote(t, record_failures): t for t in todo}
@@ -373,9 +392,20 @@ def run_sweep(
                         row = {"key": task.key, "field": task.field_name, "seed": task.seed, "corner": task.corner, "look": task.look}
                         row["error"] = f"the Ray task failed: {type(exc).__name__}: {exc}"
                     rows.append(row)
+                    ran += 1
                     if progress is not None:
                         progress(len(todo) - len(pending), len(todo), time.monotonic() - t0)
+        except KeyboardInterrupt:
+            pass  # the trials in flight are dropped; the finished ones are saved, and summed below
         finally:
+            if previous is not None:
+                signal.signal(signal.SIGTERM, previous)
             ray.shutdown()
-    meta = {"trials": len(tasks), "resumed": len(done), "ran": len(todo), "wall_seconds": round(time.monotonic() - t0, 1)}
+    meta = {
+        "trials": len(tasks),
+        "resumed": len(done),
+        "ran": ran,
+        "missing": len(todo) - ran,
+        "wall_seconds": round(time.monotonic() - t0, 1),
+    }
     return write_outputs(rows, out, meta)

@@ -181,3 +181,34 @@ def loopback(ip: str) -> bool:
 
     addr = ipaddress.ip_address(ip)
     return (getattr(addr, "ipv4_mapped", None) or addr).is_loopback
+
+
+def test_an_interrupted_sweep_writes_what_it_finished(tmp_path):
+    """SIGTERM (as Ctrl-C) mid-sweep: the finished trial is summed in sweep.json with the rest
+    counted as missing, exit code 130, and the same command again runs only the missing one."""
+    pytest.importorskip("ray", reason="the sweep runs on Ray (pip install 'ray>=2.40')")
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    out = tmp_path / "s"
+    argv = ["sweep", "--fields", "tiny", "--seeds", "0-1", "--corners", "S1", "--cpus", "1", "--out", str(out), "--quiet"]
+    cmd = [sys.executable, "-m", "navigator.cli", *argv]
+    proc = subprocess.Popen(cmd, cwd=root, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        t0 = time.monotonic()
+        while not list((out / "trials").glob("*/trial.json")):  # one Ray worker: the trials run one after the other
+            assert proc.poll() is None and time.monotonic() - t0 < 300, proc.stderr.read() if proc.poll() is not None else "no trial"
+            time.sleep(0.5)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err[-2000:]
+    assert "interrupted, 1 trial missing" in err
+    doc = json.loads((out / "sweep.json").read_text())
+    assert (doc["trials"], doc["ran"], doc["missing"]) == (2, 1, 1)
+    assert doc["fields"]["tiny"]["trials"] == 1 and len(list(csv.DictReader((out / "sweep.csv").open()))) == 1

@@ -63,6 +63,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         bar.close()
     print(format_summary(doc))
     print(f"\nwrote {out / 'sweep.csv'}, {out / 'sweep.json'}, {out / 'sweep.png'} and the trials under {out / 'trials'}")
+    if doc["missing"]:
+        n = doc["missing"]
+        missing = f"{n} trial{'s' if n != 1 else ''} missing"
+        print(f"rownav sweep: interrupted, {missing}; the same command again runs only those", file=sys.stderr)
+        return 130
     return 0
 
 
@@ -70,8 +75,9 @@ def format_summary(doc: dict) -> str:
     def f(v, unit=" %"):
         return "-" if v is None else f"{v:.1f}{unit}"
 
+    missing = f", {doc['missing']} missing" if doc.get("missing") else ""
     lines = [
-        f"rownav sweep: {doc['trials']} trials ({doc['ran']} run now, {doc['resumed']} resumed) in {doc['wall_seconds']:.0f} s",
+        f"rownav sweep: {doc['trials']} trials ({doc['ran']} run now, {doc['resumed']} resumed{missing}) in {doc['wall_seconds']:.0f} s",
         "",
         f"{'field':16s}{'trials':>7s}{'mean':>9s}{'min':>9s}{'p5':>9s}{'at 100%':>9s}{'switch':>9s}{'damage':>8s}",
     ]
