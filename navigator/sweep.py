@@ -366,7 +366,7 @@ def run_sweep(
 ) -> dict:
     """Run what is not finished yet in ``out`` as Ray tasks, then write the sweep's files.
 
-    Interrupted (Ctrl-C, or SIGTERM through the CLI), it still writes them for the trials
+    Interrupted (Ctrl-C, or SIGTERM once Ray is up), it still writes them for the trials
     finished so far, with ``missing`` counting the rest: running it again finishes those."""
     ray = import_ray(address)
     out.mkdir(parents=True, exist_ok=True)

@@ -65,8 +65,12 @@ def test_a_sweep_runs_on_a_ray_cluster_given_its_address(form):
 
         from tests.test_sweep import loopback
 
-        tree = [psutil.Process(head.pid), *psutil.Process(head.pid).children(recursive=True)]
-        listening = {(p.name(), c.laddr.ip) for p in tree for c in p.net_connections(kind="inet") if c.status == psutil.CONN_LISTEN}
+        listening = set()
+        for p in [psutil.Process(head.pid), *psutil.Process(head.pid).children(recursive=True)]:
+            try:  # a short-lived helper may be gone by now
+                listening |= {(p.name(), c.laddr.ip) for c in p.net_connections(kind="inet") if c.status == psutil.CONN_LISTEN}
+            except psutil.Error:
+                continue
         assert listening and all(loopback(ip) for _, ip in listening), listening  # the head is on 127.0.0.1 alone
         address = f"ray://127.0.0.1:{client_port}" if form == "client" else f"127.0.0.1:{gcs_port}"
         out = temp / "sweep"

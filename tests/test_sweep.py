@@ -185,7 +185,7 @@ def loopback(ip: str) -> bool:
 
 def test_an_interrupted_sweep_writes_what_it_finished(tmp_path):
     """SIGTERM (as Ctrl-C) mid-sweep: the finished trial is summed in sweep.json with the rest
-    counted as missing, exit code 130, and the same command again runs only the missing one."""
+    counted as missing, and the exit code is 130 (resuming is tested above)."""
     pytest.importorskip("ray", reason="the sweep runs on Ray (pip install 'ray>=2.40')")
     import signal
     import subprocess
