@@ -238,20 +238,41 @@ def test_without_a_reference_image_the_row_is_left_on_odometry():
 
 def test_a_row_end_seen_short_of_the_headland_is_driven_on_to_it():
     """Rows end on a common headland line: an end seen well short of where the earlier row on this
-    headland ended is the camera missing the last plants (the real look among weeds), and turning
-    there runs over them. Within the tolerance (one missing last seed), the end seen is believed."""
+    headland ended is the camera missing the last plants (the real look among weeds), and is
+    warned of. Within the tolerance (one missing last seed) the end seen is believed and no
+    warning is given; either way B leaves the row with the robot's front at the headland line."""
     tol = RowSwitchConfig().headland_tolerance
     half = RowSwitchConfig().robot_length / 2
-    for seen, headland, front, noted in ((5.6, 6.0, 6.0 - tol, True), (5.9, 6.0, 5.9, False), (5.9, 5.9, 5.9, False)):
+    for seen, headland, front, noted in ((5.6, 6.0, 6.0, True), (5.9, 6.0, 6.0, False), (5.9, 5.9, 5.9, False), (6.1, 5.9, 6.1, False)):
         sw = RowSwitcher(plan(eor_along=seen, headland_end=headland, reference=False))
         states, events = run(sw, IdealRobot(Pose2D(3.2, 0.0, 0.0)), good_script())
         assert states[-1] is S.DONE
         b = dict((s.value, p) for s, p in sw.transitions)["B"]
         assert b.x + half == pytest.approx(front, abs=0.05), (seen, headland)
         short = [e for e in events if "short of where the rows ended on this headland" in e]
+        assert (headland - seen > tol) == noted
         assert len(short) == (1 if noted else 0), events
         if noted:
             assert short[0].startswith(f"warning: row end seen {headland - seen:.2f} m short")
+
+
+def test_the_turns_clear_the_headland_line_where_this_row_ends_short_of_it():
+    """A row whose first seeds are missing really ends short of the headland line, inside the
+    tolerance, so its end is believed; but the next row may reach the line, and the spot turn F
+    is made on that row's line. The manoeuvre must leave the robot's rear the clearance past the
+    headland line, not past this row's end (curved seed 2: F turned 0.3 m out and a wheel ran
+    over the next row's first plant)."""
+    c = RowSwitchConfig()
+    seen, headland = 5.82, 6.0  # 0.18 m short, within the tolerance
+    assert headland - seen < c.headland_tolerance
+    sw = RowSwitcher(plan(eor_along=seen, headland_end=headland, reference=False))
+    states, _ = run(sw, IdealRobot(Pose2D(3.2, 0.0, 0.0)), good_script())
+    assert states[-1] is S.DONE
+    poses = dict((s.value, p) for s, p in sw.transitions)
+    rear_at_turn = poses["C"].x - c.robot_length / 2  # C's leg ends where D (the first turn) starts
+    assert rear_at_turn >= headland + c.clearance - 0.05
+    assert poses["E"].x - c.robot_length / 2 >= headland + c.clearance - 0.05  # F turns out there too
+    assert poses["C"].x == pytest.approx(sw.exit_along, abs=0.05)  # and the plan drawn says so
 
 
 def test_the_headland_is_where_the_last_row_driven_the_same_way_ended():

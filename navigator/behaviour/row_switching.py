@@ -202,9 +202,13 @@ class RowSwitcher:
     @property
     def exit_along(self) -> float:
         """Where (along the row) C ends: the robot's front at the EOR (plus the margin of an
-        unchecked end), then its length and the clearance."""
+        unchecked end) or at the headland line where that lies further, then its length and the
+        clearance."""
         c = self.config
-        return self.eor_along + self.unchecked_margin - c.robot_length / 2 + c.robot_length + c.clearance
+        front = self.eor_along + self.unchecked_margin
+        if self.plan.headland_end is not None:
+            front = max(front, self.plan.headland_end)
+        return front - c.robot_length / 2 + c.robot_length + c.clearance
 
     @property
     def eor_seen(self) -> float:
@@ -234,6 +238,14 @@ class RowSwitcher:
         the EOR line's ground distance is more precise the nearer it is."""
         if self.state in (RowSwitchState.A_EOR_DETECTED, RowSwitchState.B_EXIT_ROW) and self._drop_along is None:
             self._eor_refined = float(eor_along)
+
+    def front_past_headland(self, along: float) -> bool:
+        """Whether the robot's front (its centre at ``along``) has reached the headland line. A row
+        that really ends short of it (its first seeds missing) is left there, but the turns that
+        follow are made on the next row's line, and that row may reach the headland line: so the
+        turns clear the line, not only this row's end."""
+        end = self.plan.headland_end
+        return end is None or along + self.config.robot_length / 2 >= end
 
     @property
     def expected_drop_along(self) -> float:
@@ -377,7 +389,10 @@ class RowSwitcher:
             if self._drop_along is None and a > self.expected_drop_along + c.similarity_max_extra:
                 self._drop_along = a
                 event = "similarity did not drop: end of row by odometry"
-        if self._drop_along is not None and a >= self._drop_along + self.plan.bottom_view - c.robot_length / 2 + self.unchecked_margin:
+        front_at_end = (
+            self._drop_along is not None and a >= self._drop_along + self.plan.bottom_view - c.robot_length / 2 + self.unchecked_margin
+        )
+        if front_at_end and self.front_past_headland(a):
             self.enter(RowSwitchState.C_ENTER_HEADLAND, p)
             return SwitchOutput(self._hold_line(p, self.plan.row_heading, 0.0, c.exit_speed), self.state, event or "at the end of the row")
         return SwitchOutput(self._follow_or_hold(inp, c.exit_speed), self.state, event)
