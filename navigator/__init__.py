@@ -5,5 +5,5 @@ import os
 __version__ = "0.1.0"
 
 # rerun warns once per file recorded without a footer; ours get it when they close
-# (navigator.record.finalise_recording). Read when rerun is imported, so set here, first.
+# (navigator.presentation.record.finalise_recording). Read when rerun is imported, so set here, first.
 os.environ.setdefault("RUST_LOG", "warn,re_log_encoding::rrd::file_sink=error")

@@ -24,9 +24,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from navigator.core.paths import shared_dataset  # noqa: E402
 from navigator.evaluate.labels import central_labelled_row  # noqa: E402
 from navigator.evaluate.report import emit_report, new_report  # noqa: E402
-from navigator.paths import shared_dataset  # noqa: E402
 from navigator.perception.imageio import list_images, read_image  # noqa: E402
 from navigator.perception.orientation import turning_direction  # noqa: E402
 from navigator.perception.pipeline import Detector  # noqa: E402
@@ -36,7 +36,7 @@ from navigator.perception.triangle_scan import triangle_scan  # noqa: E402
 def tramline_turn(det: Detector, rgb: np.ndarray, label: np.ndarray, seed: int) -> str | None:
     """O_F on the frame with a tramline let in beside its central row (None: no labelled
     neighbour to build one from)."""
-    from navigator.perception.training import paste_tramline
+    from training.paste import paste_tramline
 
     big = cv2.resize(label, (rgb.shape[1], rgb.shape[0]), interpolation=cv2.INTER_NEAREST)
     img, lab = paste_tramline(rgb, big, np.random.default_rng(seed))

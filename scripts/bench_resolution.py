@@ -23,8 +23,8 @@ def main() -> int:
     import onnxruntime as ort
     import torch
 
-    from navigator.perception.segment import export_onnx
-    from navigator.perception.unet import RowUNet
+    from training.export import export_onnx
+    from training.unet import RowUNet
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", type=int, nargs="+", default=[192, 256, 320, 384, 512])

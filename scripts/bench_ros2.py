@@ -25,9 +25,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import numpy as np  # noqa: E402
 
+from harness.ros2 import SimRobotProcess  # noqa: E402
+from harness.serve import Server, wait_for  # noqa: E402
 from navigator.evaluate.report import emit_report, new_report  # noqa: E402
-from tests.ros2util import SimRobotProcess  # noqa: E402
-from tests.serverutil import Server, wait_for  # noqa: E402
 
 
 def over_dds(field: str, seed: int, corner: str, camera: str, tmp: Path, domain: int, timeout: float) -> dict:
@@ -73,8 +73,8 @@ def over_dds(field: str, seed: int, corner: str, camera: str, tmp: Path, domain:
 
 def in_process(field: str, seed: int, corner: str, camera: tuple[int, int]) -> dict:
     from navigator.evaluate.trial import evaluate_corner
+    from navigator.offline.trial import TrialOptions, run_corner
     from navigator.robot.sim.field import generate_field, load_field_config
-    from navigator.trial import TrialOptions, run_corner
 
     opts = TrialOptions(field=field, seed=seed, camera=camera)
     rec = run_corner(opts, corner)

@@ -27,8 +27,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 import httpx  # noqa: E402
 import websockets  # noqa: E402
 
+from harness.serve import Server, wait_for  # noqa: E402
 from navigator.evaluate.report import emit_report, new_report  # noqa: E402
-from tests.serverutil import Server, wait_for  # noqa: E402
 
 
 def fps_over(srv: Server, seconds: float) -> float:

@@ -23,7 +23,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from navigator.evaluate.report import new_report  # noqa: E402
-from navigator.trial import TrialOptions, run_trial  # noqa: E402
+from navigator.offline.trial import TrialOptions, run_trial  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 FIELDS = {

@@ -21,9 +21,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from navigator.core.paths import shared_dataset  # noqa: E402
 from navigator.evaluate.labels import central_labelled_row  # noqa: E402
 from navigator.evaluate.report import emit_report, new_report  # noqa: E402
-from navigator.paths import shared_dataset  # noqa: E402
 from navigator.perception.frame_groups import load_frame_groups  # noqa: E402
 from navigator.perception.imageio import list_images, read_image  # noqa: E402
 from navigator.perception.pipeline import PerceptionConfig, analyse_mask  # noqa: E402

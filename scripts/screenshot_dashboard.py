@@ -19,7 +19,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from tests.serverutil import Server, wait_for  # noqa: E402
+from harness.serve import Server, wait_for  # noqa: E402
 
 
 def main() -> int:

@@ -4,7 +4,7 @@ set -uo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh dev || exit 1
 . .venv/bin/activate
-ruff check navigator server tests scripts || exit 1
+ruff check navigator server training harness tests scripts || exit 1
 python -m pytest -q "$@"
 rc=$?
 if [ $rc -eq 5 ]; then

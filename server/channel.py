@@ -1,7 +1,7 @@
 """The channel between the supervisor and the navigator process.
 
 One duplex pipe; every message is a small dict with a ``kind``. Commands and states are the
-navigator's own pydantic types (``navigator.messages``), sent as JSON so that either side can
+navigator's own pydantic types (``navigator.core.messages``), sent as JSON so that either side can
 be replaced (a ROS bridge, a remote robot) without pickled Python objects crossing over.
 
     supervisor -> navigator   {"kind": "command", "id": n, "command": <Command JSON>}
@@ -21,7 +21,7 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from navigator.messages import Command, CommandResult, NavigatorState, parse_command
+from navigator.core.messages import Command, CommandResult, NavigatorState, parse_command
 from server.runs import RUN_LISTS
 
 

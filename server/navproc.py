@@ -24,7 +24,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from navigator.record import encode_frame
+from navigator.presentation.record import encode_frame
 from server.channel import read_command, result_msg, run_msg, state_msg
 from server.runs import recording_url
 
@@ -64,7 +64,7 @@ class RunRecorder:
 
     def __init__(self, store, field, cfg: NavProcConfig, robot, c_distance: float, live_stream=None) -> None:
         from navigator.evaluate.trial import new_track_log
-        from navigator.record import RerunRecorder
+        from navigator.presentation.record import RerunRecorder
         from navigator.robot.robot import RobotBody
 
         self.store = store
@@ -143,7 +143,7 @@ class RunRecorder:
     def review(self, skipped_rows: list[int] | None) -> dict:
         """What the review page draws beyond the summary: the track, the plotted errors and the
         field, thinned to at most REVIEW_POINTS samples."""
-        from navigator.presentation import field_map
+        from navigator.presentation.palette import field_map
 
         n = len(self.log["t"])
         k = max(1, math.ceil(n / REVIEW_POINTS))
@@ -165,7 +165,7 @@ class RunRecorder:
         computed after, by ``with_figures``: a run cut off meanwhile still says how it ended)."""
         # a run that ends idle was stopped by someone (the cause says who); one still under way
         # when the navigator shuts down was interrupted; the other ends are the final mode
-        from navigator.messages import Mode
+        from navigator.core.messages import Mode
 
         outcome, cause = state.mode.value, state.cause
         if state.mode is Mode.IDLE:
@@ -205,8 +205,8 @@ class RunRecorder:
         return self.with_figures(self.end(state), state)
 
     def figures(self, state) -> dict:
+        from navigator.core.messages import Behaviour
         from navigator.evaluate.trial import evaluate_track
-        from navigator.messages import Behaviour
 
         switching = Behaviour.ROW_SWITCHING.value
         ev = evaluate_track(self.log, [], self.field, self.robot_length, self.c_distance)
@@ -275,7 +275,7 @@ class NavigatorLink:
         self.finishing.append(t)
 
     def take_commands(self) -> None:
-        from navigator.messages import Mode, Start
+        from navigator.core.messages import Mode, Start
 
         nav = self.nav
         while self.conn.poll():
@@ -302,7 +302,7 @@ class NavigatorLink:
             self.send(result_msg(mid, result))
 
     def publish(self, state) -> None:
-        from navigator.messages import Mode
+        from navigator.core.messages import Mode
 
         nav = self.nav
         frame = nav.last_frame
@@ -323,7 +323,7 @@ def _live_stream(cfg: NavProcConfig, nav):
     try:
         import rerun as rr
 
-        from navigator.record import blueprint
+        from navigator.presentation.record import blueprint
 
         stream = rr.RecordingStream("rownav", recording_id="live")
         sink = rr.GrpcServerSink(bind_ip=cfg.rerun_host, port=cfg.rerun_grpc_port, server_memory_limit=LIVE_MEMORY_LIMIT)
@@ -338,14 +338,14 @@ def make_session(cfg: NavProcConfig):
     """The robot this process drives, with its navigator: the simulator, or a ROS 2 robot."""
     if cfg.robot == "ros2":
         from navigator.robot.ros2.profile import load_profile
-        from navigator.session import ros2_session
+        from navigator.runtime.session import ros2_session
 
         profile = load_profile(cfg.robot_config or "sim-ros2")
         field = cfg.field if cfg.map_field else None
         return ros2_session(
             profile, cfg.domain_id, cfg.dds_interface, cfg.fps, cfg.direction, cfg.rows, field, cfg.seed, always_capture=True
         )
-    from navigator.session import sim_session
+    from navigator.runtime.session import sim_session
 
     session = sim_session(cfg.field, cfg.seed, cfg.corner, cfg.camera, cfg.fps, cfg.direction, cfg.rows, always_capture=True, look=cfg.look)
     if cfg.faults:
@@ -360,11 +360,11 @@ def warm_up(nav) -> None:
     the start command: importing rerun alone takes 0.9 s, and on a loaded machine a start that
     did so stalled the state stream past the supervisor's 1 s heartbeat (killed at its start)."""
     _ = nav.detector
-    import rerun  # noqa: F401  (navigator.record imports it only when a recorder is made)
+    import rerun  # noqa: F401  (navigator.presentation.record imports it only when a recorder is made)
 
     import navigator.evaluate.trial  # noqa: F401
     import navigator.perception.similarity  # noqa: F401  (made by the field behaviour at a start)
-    import navigator.record  # noqa: F401
+    import navigator.presentation.record  # noqa: F401
     import navigator.robot.robot  # noqa: F401
 
 

@@ -164,6 +164,6 @@ class RunStore:
 def repair_recording(rrd: Path, timeout: float = 120.0) -> bool:
     """Re-write a recording whose writer was killed (no footer, perhaps a cut-off last chunk),
     keeping what it holds; the original is replaced only by a copy that verifies."""
-    from navigator.record import finalise_recording
+    from navigator.presentation.record import finalise_recording
 
     return finalise_recording(rrd, timeout=timeout, continue_on_error=True)

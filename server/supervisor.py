@@ -18,8 +18,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from navigator.messages import Command, CommandResult, EStop, Mode, NavigatorState, Start, Teleop
-from navigator.runtime import NavigatorConfig
+from navigator.core.messages import Command, CommandResult, EStop, Mode, NavigatorState, Start, Teleop
+from navigator.runtime.navigator import NavigatorConfig
 from server.channel import command_msg, read_result, read_state
 from server.lease import ManualLease
 from server.navproc import NavProcConfig, navigator_main

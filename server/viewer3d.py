@@ -27,7 +27,7 @@ class FieldScene:
     def __init__(self, field, host: str = "127.0.0.1", port: int = 8081, robot: dict | None = None) -> None:
         import viser
 
-        from navigator.geometry import CameraMount
+        from navigator.core.geometry import CameraMount
         from navigator.robot.robot import HEXMAN
 
         self.field = field

@@ -5,9 +5,9 @@ from pathlib import Path
 
 import pytest
 
-from navigator.paths import shared_dataset
+from navigator.core.paths import shared_dataset
+from navigator.offline.sweep import LOCAL_RAY_ENV
 from navigator.perception.segment import DEFAULT_ONNX
-from navigator.sweep import LOCAL_RAY_ENV
 
 # set before any test imports Ray: every Ray the tests start (local sweeps, the cluster test's
 # head and its drivers) is one node on 127.0.0.1

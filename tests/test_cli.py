@@ -9,7 +9,7 @@ import pytest
 
 from navigator.cli import main
 from navigator.perception.pipeline import CSV_COLUMNS
-from tests.synth import perspective_rows
+from tests.helpers.synth import perspective_rows
 
 
 def _rows(path):

@@ -37,7 +37,7 @@ def test_a_sweep_runs_on_a_ray_cluster_given_its_address(form):
     import time
     from pathlib import Path
 
-    from tests.serverutil import free_port
+    from harness.serve import free_port
 
     root = Path(__file__).resolve().parent.parent
     temp = Path(tempfile.mkdtemp(prefix="rayh", dir="/tmp"))  # short: Ray's socket paths live under it
@@ -63,7 +63,7 @@ def test_a_sweep_runs_on_a_ray_cluster_given_its_address(form):
             time.sleep(0.5)
         import psutil
 
-        from tests.test_sweep import loopback
+        from tests.helpers.built import loopback
 
         listening = set()
         for p in [psutil.Process(head.pid), *psutil.Process(head.pid).children(recursive=True)]:

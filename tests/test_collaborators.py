@@ -13,9 +13,10 @@ from navigator.behaviour.row_line import RowLineEstimate, RowPrior, offset_from_
 from navigator.behaviour.row_switching import RowSwitchConfig, RowSwitcher, RowSwitchState, SwitchInput, SwitchPlan, planned_path
 from navigator.behaviour.switch_supervisor import SwitchSupervisor
 from navigator.behaviour.votes import RowsBeside, TurnVote, last_row_evidence
-from navigator.events import OperatorWarning
-from navigator.geometry import Line2D, RowPose
+from navigator.core.events import OperatorWarning
+from navigator.core.geometry import Line2D, RowPose
 from navigator.robot.protocols import Pose2D
+from tests.helpers.built import lateral_histogram
 
 
 # -- Line2D --------------------------------------------------------------------------------------
@@ -135,19 +136,10 @@ def test_the_edge_is_on_a_side_when_enough_of_the_rows_frames_see_it():
     assert vote.edge_on("right") and not vote.edge_on("left")
 
 
-def _hist(masses: dict[float, float]) -> np.ndarray:
-    from navigator.perception.spacing import BIN_M, EXTENT_M
-
-    h = np.zeros(int(round(2 * EXTENT_M / BIN_M)))
-    for lateral, mass in masses.items():
-        h[int((lateral + EXTENT_M) / BIN_M)] += mass
-    return h
-
-
 def test_the_rows_beside_give_the_spacing_and_the_last_rows_warning():
     beside = RowsBeside()
     assert beside.spacing is None
-    beside.add(_hist({0.0: 200.0, 0.6: 100.0, -0.6: 40.0}))
+    beside.add(lateral_histogram({0.0: 200.0, 0.6: 100.0, -0.6: 40.0}))
     assert beside.spacing == pytest.approx(0.6, abs=0.03)
     vote = TurnVote(5, 0.02, 0.25)
     for _ in range(20):

@@ -8,7 +8,8 @@ import time
 
 import pytest
 
-from tests.serverutil import Server, chromium, wait_for
+from harness.serve import Server, wait_for
+from tests.helpers.browser import chromium
 
 CHROMIUM = chromium()
 

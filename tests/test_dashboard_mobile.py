@@ -6,7 +6,8 @@ from __future__ import annotations
 
 import pytest
 
-from tests.serverutil import Server, chromium
+from harness.serve import Server
+from tests.helpers.browser import chromium
 
 CHROMIUM = chromium()
 

@@ -3,7 +3,7 @@ import pytest
 
 from navigator.perception.end_of_row import end_of_row, rows_beyond
 from navigator.perception.triangle_scan import triangle_scan
-from tests.synth import perspective_rows
+from tests.helpers.synth import perspective_rows
 
 
 def test_rows_ending_on_a_headland():

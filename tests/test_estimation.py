@@ -6,12 +6,12 @@ import math
 
 import pytest
 
-from navigator.estimation import HeadingFilter, HeadingFilterConfig, PoseEstimator
-from navigator.geometry import CameraMount, row_pose_from_image_line
+from navigator.core.geometry import CameraMount, row_pose_from_image_line
 from navigator.robot.protocols import OdometryReading, Pose2D
 from navigator.robot.sim.field import FieldConfig, generate_field
 from navigator.robot.sim.render import FieldRenderer, default_intrinsics
 from navigator.robot.sim.world import start_pose
+from navigator.runtime.estimation import HeadingFilter, HeadingFilterConfig, PoseEstimator
 
 
 def reading(x, y, yaw, imu=None, t=0.0):

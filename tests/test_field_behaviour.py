@@ -10,7 +10,7 @@ import pytest
 
 from navigator.behaviour.field import FieldNavigationConfig, FieldNavigator, Outcome, RowPrior
 from navigator.robot.protocols import Pose2D
-from tests.navsynth import MOUNT, K, NoSimilarity, detection, frame, line_for_row, v_for_distance
+from tests.helpers.navsynth import MOUNT, K, NoSimilarity, detection, frame, line_for_row, v_for_distance
 
 DT = 0.1
 
@@ -201,7 +201,7 @@ def test_a_gap_is_bridged_along_the_row_line_and_a_neighbour_is_not_picked_up():
 
 
 def test_line_for_row_matches_the_ground_projection():
-    from navigator.geometry import row_pose_from_image_line
+    from navigator.core.geometry import row_pose_from_image_line
 
     top, bottom = line_for_row(-0.1)
     rp = row_pose_from_image_line(K, MOUNT, top, bottom)
@@ -227,7 +227,7 @@ def test_switch_plan_uses_the_row_frame():
 
 
 def test_line_for_a_turned_row_matches_the_ground_projection():
-    from navigator.geometry import row_pose_from_image_line
+    from navigator.core.geometry import row_pose_from_image_line
 
     top, bottom = line_for_row(0.0, angle=math.radians(8.0))
     rp = row_pose_from_image_line(K, MOUNT, top, bottom)
@@ -405,7 +405,7 @@ def test_a_gap_longer_than_the_gap_travel_is_driven_through_while_the_rows_besid
 
 
 def test_when_tsm_picks_a_neighbour_the_row_on_the_row_line_is_searched_in_the_mask():
-    from tests.navsynth import masked_detection
+    from tests.helpers.navsynth import masked_detection
 
     # the robot starts on a sparse row; TSM locks onto the dense neighbour 34 cm to the left
     nav = make(initial_turn="left")
@@ -428,7 +428,7 @@ def test_when_tsm_picks_a_neighbour_the_row_on_the_row_line_is_searched_in_the_m
 
 
 def test_the_rows_beside_the_first_row_give_the_spacing_for_the_first_switch():
-    from tests.navsynth import masked_detection
+    from tests.helpers.navsynth import masked_detection
 
     nav = make(initial_turn="left")
     assert nav.row_spacing is None
@@ -437,7 +437,7 @@ def test_the_rows_beside_the_first_row_give_the_spacing_for_the_first_switch():
 
 
 def test_o_f_is_voted_around_the_row_followed_not_around_the_neighbour_tsm_chose():
-    from tests.navsynth import masked_detection
+    from tests.helpers.navsynth import masked_detection
 
     # the robot in the field's first row (rows only to its left); TSM picks the neighbour, and
     # O_F around the neighbour (rows on both sides of it) says "none" on every frame
@@ -448,7 +448,7 @@ def test_o_f_is_voted_around_the_row_followed_not_around_the_neighbour_tsm_chose
 
 def test_an_earlier_switch_that_skipped_a_row_does_not_teach_the_fallback_d_r():
     from navigator.behaviour.row_switching import RowSwitcher, RowSwitchState, SwitchPlan
-    from tests.navsynth import masked_detection
+    from tests.helpers.navsynth import masked_detection
 
     def done(d_r: float) -> RowSwitcher:
         sw = RowSwitcher(SwitchPlan("left", 0.0, (0.0, 0.0), 6.0, 1.2))
@@ -475,7 +475,7 @@ def test_a_switch_begun_by_odometry_has_no_reference_image_to_compare():
 def test_in_the_first_row_an_eor_with_rows_resuming_beyond_it_is_a_gap():
     from navigator.perception.end_of_row import EndOfRow
     from navigator.perception.pipeline import Detection
-    from tests.navsynth import H, W, masked_detection
+    from tests.helpers.navsynth import H, W, masked_detection
 
     def det_with_eor(end: float, resume: bool):
         def det(x: float):

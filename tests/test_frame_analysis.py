@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from navigator.messages import Behaviour, Start
+from navigator.core.messages import Behaviour, Start
 from navigator.perception import linescan
-from navigator.session import sim_session
-from tests.navsynth import masked_detection
+from navigator.runtime.session import sim_session
+from tests.helpers.navsynth import masked_detection
 
 
 def test_the_mask_is_prepared_once_per_frame_in_a_closed_loop(monkeypatch):

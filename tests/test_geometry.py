@@ -6,10 +6,10 @@ import cv2
 import numpy as np
 import pytest
 
-from navigator.geometry import image_line_from_row_pose, row_pose_from_image_line
+from navigator.core.geometry import image_line_from_row_pose, row_pose_from_image_line
 from navigator.perception.spacing import lateral_histogram, neighbour_masses, spacing_from_histogram
 from navigator.perception.triangle_scan import RowLine
-from tests.navsynth import MOUNT, H, K, W, line_for_row
+from tests.helpers.navsynth import MOUNT, H, K, W, line_for_row
 
 
 @pytest.mark.parametrize(("heading_error", "lateral"), [(0.0, 0.0), (0.1, -0.2), (-0.15, 0.35), (0.05, 0.6)])

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from navigator.clock import SimClock
+from navigator.core.clock import SimClock
 from navigator.robot.protocols import Camera, Drive, Odometry, Pose2D, VelocityCommand
 from navigator.robot.sim.field import load_field_config
 from navigator.robot.sim.kinematics import SkidSteerRobot, SlipConfig

@@ -1,5 +1,5 @@
-"""The import graph reads top-down: cli -> server / trial -> runtime -> behaviour ->
-control / perception / robot -> geometry / messages, and never upwards (the core never
+"""The import graph reads top-down: cli -> server / offline -> runtime -> behaviour ->
+control / perception / robot -> core, and never upwards (the core never
 imports the web layer)."""
 
 from __future__ import annotations
@@ -10,12 +10,12 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 LAYERS = [  # lowest first; a module may import its own layer and those below
-    r"geometry|messages|events|paths|clock",
-    r"robot|perception|control|estimation|evaluate\.metrics|evaluate\.labels|evaluate\.report",
+    r"core",
+    r"robot|perception|control|evaluate\.metrics|evaluate\.labels|evaluate\.report",
     r"behaviour",
-    r"runtime|modes|reporting|presentation|record|sensor_guard",
-    r"session|evaluate|replay",
-    r"trial|sweep",
+    r"runtime\.(navigator|modes|reporting|sensor_guard|estimation)|runtime$|presentation",
+    r"runtime\.session|evaluate|offline\.replay",
+    r"offline",
 ]
 
 

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from navigator.messages import EStop, EStopReset, Mode, Pause, Release, Resume, Start, Stop, Takeover, Teleop
-from navigator.modes import ModeMachine
+from navigator.core.messages import EStop, EStopReset, Mode, Pause, Release, Resume, Start, Stop, Takeover, Teleop
+from navigator.runtime.modes import ModeMachine
 
 
 def test_a_run_begins_pauses_resumes_and_stops_with_who():

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.serverutil import Server
+from harness.serve import Server
 
 pytest.importorskip("schemathesis", reason="schemathesis is not installed (it comes with the dev extras: scripts/setup.sh dev)")
 

@@ -5,7 +5,7 @@ import pytest
 
 from navigator.perception.orientation import is_last_row, turning_direction
 from navigator.perception.triangle_scan import triangle_scan
-from tests.synth import perspective_rows, x_on_line
+from tests.helpers.synth import perspective_rows, x_on_line
 
 VP = (256.0, 20.0)  # horizon inside the image, as on the real camera
 
@@ -58,7 +58,7 @@ def _field_frame(grass_left: bool):
     the outermost "row" on the left is the boundary of a grass verge, as a network marks it."""
     import cv2
 
-    from tests.synth import perspective_rows
+    from tests.helpers.synth import perspective_rows
 
     bottoms = (-60.0, 120.0, 256.0, 392.0, 572.0)
     mask = perspective_rows(vp=(256.0, -60.0), bottoms=bottoms)

@@ -11,14 +11,14 @@ from pathlib import Path
 
 import pytest
 
-from navigator.record import rerun_cli
+from navigator.presentation.record import rerun_cli
 
 CHUNKS = 20000
 
 SCRIPT = """
 import json, sys
 import rerun as rr
-from navigator.record import RerunRecorder
+from navigator.presentation.record import RerunRecorder
 
 def rss_mb():
     for line in open("/proc/self/status"):

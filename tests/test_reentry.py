@@ -1,11 +1,11 @@
 import numpy as np
 import pytest
 
-from navigator.geometry import CameraIntrinsics
+from navigator.core.geometry import CameraIntrinsics
 from navigator.perception.end_of_row import end_of_row
 from navigator.perception.reentry import depth_at, reentry_point
 from navigator.perception.triangle_scan import triangle_scan
-from tests.synth import perspective_rows, x_on_line
+from tests.helpers.synth import perspective_rows, x_on_line
 
 VP = (256.0, -100.0)
 

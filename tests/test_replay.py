@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 import pytest
 
-from tests.ros2util import ROOT
+from harness.ros2 import ROOT
 
 SUMMARY_KEYS = {"frames", "row_found_pct", "jitter_deg", "eor_events", "turn_votes", "fps"}
 COLUMNS = ["stamp", "top_x", "bottom_x", "angle_deg", "offset_px", "eor_y", "turn", "v", "w", "fsm_state"]
@@ -69,7 +69,7 @@ def test_a_recorded_bag_replays_frame_by_frame(bag, tmp_path):
 def test_shadow_commands_match_the_in_process_navigator(bag, tmp_path):
     """The bag carries what the in-process navigator commanded on each frame; the replay's
     navigator, given the same frames and odometry, commands the same."""
-    from navigator.replay import open_recording, replay
+    from navigator.offline.replay import open_recording, replay
     from navigator.robot.ros2.profile import load_profile
 
     profile = load_profile("sim-ros2")

@@ -12,12 +12,12 @@ import cv2
 import numpy as np
 import pytest
 
-from navigator.geometry import CameraIntrinsics
+from harness.ros2 import ROOT, CommandLog, own_domain
+from navigator.core.geometry import CameraIntrinsics
 from navigator.robot.protocols import Pose2D, VelocityCommand
 from navigator.robot.ros2 import convert, dds, msgs
 from navigator.robot.ros2.profile import ProfileError, load_profile
 from navigator.robot.ros2.sim_node import camera_info_message, depth_message, image_message, imu_message, odometry_message
-from tests.ros2util import ROOT, CommandLog, own_domain
 
 
 # -- the wire ------------------------------------------------------------------------------------
@@ -264,7 +264,7 @@ def test_stale_frames_are_not_steered_on_and_silence_is_a_fault(bridge):
 def test_the_supervisor_sends_zero_when_its_own_dead_man_fires():
     """The supervisor watches teleop itself: once the last teleop is older than the
     navigator's dead-man time, it sends zero on its own writer."""
-    from navigator.messages import Mode
+    from navigator.core.messages import Mode
     from server.navproc import NavProcConfig
     from server.supervisor import Supervisor
 

@@ -13,8 +13,8 @@ import time
 
 import pytest
 
-from tests.ros2util import CommandLog, SimRobotProcess, own_domain
-from tests.serverutil import Server, wait_for
+from harness.ros2 import CommandLog, SimRobotProcess, own_domain
+from harness.serve import Server, wait_for
 
 ROS2 = ["--robot", "ros2", "--robot-config", "sim-ros2"]
 
@@ -122,7 +122,7 @@ def test_a_silent_camera_stops_the_robot_and_names_the_topic(tmp_path):
     from navigator.robot.sim.field import load_field_config
     from navigator.robot.sim.render import default_intrinsics
     from navigator.robot.sim.world import SimWorld
-    from navigator.session import corner_start
+    from navigator.runtime.session import corner_start
 
     domain = own_domain() + 1
     world = SimWorld.create(load_field_config("tiny"), seed=0, intrinsics=default_intrinsics(320, 240))

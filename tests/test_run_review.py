@@ -13,7 +13,7 @@ import urllib.parse
 import httpx
 import pytest
 
-from tests.serverutil import Server, wait_for
+from harness.serve import Server, wait_for
 
 
 @pytest.fixture(scope="module")

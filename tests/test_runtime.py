@@ -9,9 +9,9 @@ import math
 import pytest
 from pydantic import ValidationError
 
-from navigator.clock import SimClock
-from navigator.events import OperatorWarning
-from navigator.messages import (
+from navigator.core.clock import SimClock
+from navigator.core.events import OperatorWarning
+from navigator.core.messages import (
     EStop,
     EStopReset,
     Mode,
@@ -27,8 +27,8 @@ from navigator.messages import (
 )
 from navigator.robot.protocols import OdometryReading, Pose2D, VelocityCommand
 from navigator.robot.robot import Robot
-from navigator.runtime import Navigator, NavigatorConfig
-from tests.navsynth import MOUNT, K, NoSimilarity, detection, frame
+from navigator.runtime.navigator import Navigator, NavigatorConfig
+from tests.helpers.navsynth import MOUNT, K, NoSimilarity, detection, frame
 
 
 class FakeRobot:

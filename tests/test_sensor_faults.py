@@ -9,11 +9,11 @@ import re
 import numpy as np
 import pytest
 
-from navigator.messages import Mode, Resume, Start, Stop
+from harness.serve import Server, wait_for
+from navigator.core.messages import Mode, Resume, Start, Stop
 from navigator.robot.sim.faults import Fault, FaultSpecError, parse_faults, with_faults
-from navigator.sensor_guard import depth_problem, frame_problem
-from navigator.session import sim_session
-from tests.serverutil import Server, wait_for
+from navigator.runtime.sensor_guard import depth_problem, frame_problem
+from navigator.runtime.session import sim_session
 
 
 def test_fault_specs():
@@ -77,7 +77,7 @@ def test_a_fault_slows_then_pauses_with_the_sensor_named_and_waits_for_the_opera
     paused = next(st for st in states if st.mode is Mode.PAUSED)
     assert paused.t - first.t == pytest.approx(0.5, abs=0.11)  # after 0.5 s of it
     assert named in paused.cause and paused.cmd.v == 0 and paused.cmd.w == 0
-    assert "paused: " + named in " ".join(e.text for _, e in s.navigator.events)
+    assert "paused: " + named in " ".join(e.text for _, e in s.navigator.core.events)
     after = [st for st in states if st.t >= 4.0 + 1.5 + 0.2]
     assert after and all(st.mode is Mode.PAUSED and st.cmd.v == 0 for st in after)  # never resumes by itself
     if kind != "odom-frozen":  # a frozen odometry shows only while driving
@@ -130,7 +130,7 @@ def test_serve_with_a_fault_names_the_sensor_on_its_lamp(tmp_path):
     import subprocess
     import sys
 
-    from tests.serverutil import ROOT
+    from harness.serve import ROOT
 
     p = subprocess.run([sys.executable, "-m", "navigator.cli", "serve", "--fault", "purple@1"], cwd=ROOT, capture_output=True, text=True)
     assert p.returncode == 2 and "unknown kind 'purple'" in p.stderr and p.stderr.count("\n") == 1

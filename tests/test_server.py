@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from tests.serverutil import Server, wait_for
+from harness.serve import Server, wait_for
 
 
 @pytest.fixture(scope="module")
@@ -206,7 +206,7 @@ def test_killed_navigator_is_a_fault_within_a_second_and_start_begins_afresh(srv
 def test_a_hung_navigator_is_killed(tmp_path):
     from server.navproc import NavProcConfig
     from server.supervisor import Supervisor
-    from tests.hang_target import hang_main
+    from tests.helpers.hang_target import hang_main
 
     async def scenario() -> tuple[str, float, bool]:
         sup = Supervisor(NavProcConfig(field="tiny", data=str(tmp_path)), target=hang_main, heartbeat_timeout=1.0)
@@ -233,7 +233,7 @@ def test_a_hung_navigator_is_killed(tmp_path):
 START_IMPORTS = """
 import asyncio, sys
 from pathlib import Path
-from navigator.messages import Start
+from navigator.core.messages import Start
 from server.navproc import NavProcConfig, NavigatorLink, make_session, warm_up
 from server.runs import RunStore
 
@@ -262,7 +262,7 @@ def test_a_run_start_imports_nothing_after_the_warm_up(tmp_path):
 def test_a_navigator_that_crashes_at_start_is_reported(tmp_path):
     from server.navproc import NavProcConfig
     from server.supervisor import Supervisor
-    from tests.hang_target import crash_main
+    from tests.helpers.hang_target import crash_main
 
     async def scenario() -> str:
         sup = Supervisor(NavProcConfig(field="tiny", data=str(tmp_path)), target=crash_main)
@@ -321,9 +321,9 @@ def test_the_dashboard_page_is_served(srv):
     assert len(field["rows"]) == 4
     # what the dashboard draws with comes from the navigator, not from the page
     from navigator.evaluate.metrics import ROW_DONE
-    from navigator.presentation import STATE_COLOURS, hex_colour
+    from navigator.presentation.palette import STATE_COLOURS, hex_colour
     from navigator.robot.sim.kinematics import RobotConfig
-    from navigator.runtime import NavigatorConfig
+    from navigator.runtime.navigator import NavigatorConfig
 
     assert cfg["robot"] == {"length": RobotConfig().length, "width": RobotConfig().width}
     assert cfg["teleop_timeout_s"] == NavigatorConfig().teleop_timeout

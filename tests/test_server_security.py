@@ -18,9 +18,9 @@ import time
 import httpx
 import pytest
 
+from harness.serve import ROOT, Server, free_port, wait_for
 from server.deps import operator_name
 from server.runs import RunStore
-from tests.serverutil import ROOT, Server, free_port, wait_for
 
 
 @pytest.fixture(scope="module")
@@ -241,7 +241,7 @@ def test_a_long_runs_figures_never_stall_the_navigator(tmp_path, monkeypatch):
     """A field of 20 rows took seconds to score at its end, inside the step: the supervisor took
     the silence for a hang and killed the navigator, losing the run's figures. The outcome is now
     written at once and the figures come from a thread."""
-    from navigator.session import sim_session
+    from navigator.runtime.session import sim_session
     from server import navproc
     from server.navproc import NavigatorLink, NavProcConfig, RunRecorder
 

@@ -10,7 +10,8 @@ import os
 
 import pytest
 
-from navigator.sweep import SweepError, TrialTask, aggregate, parse_corners, parse_seeds, percentile, plan, write_csv
+from navigator.offline.sweep import SweepError, TrialTask, aggregate, parse_corners, parse_seeds, percentile, plan, write_csv
+from tests.helpers.built import loopback
 
 
 def test_seeds_and_corners_are_parsed_and_bad_ones_refused():
@@ -131,7 +132,7 @@ def test_ray_that_cannot_start_is_one_line(monkeypatch, capsys, tmp_path):
 
 
 def test_ray_reason_keeps_the_server_side_cause():
-    from navigator.sweep import ray_reason
+    from navigator.offline.sweep import ray_reason
 
     trace = "Traceback (most recent call last):\n  File x\nRuntimeError: Starting Ray client server failed.\n"
     server = ConnectionAbortedError("Initialization failure from server:\n" + trace)
@@ -147,11 +148,11 @@ def test_a_local_sweep_ray_listens_on_loopback_only():
     import sys
     from pathlib import Path
 
-    from navigator.sweep import LOCAL_RAY_ENV
+    from navigator.offline.sweep import LOCAL_RAY_ENV
 
     probe = (
         "import json, psutil\n"
-        "from navigator.sweep import import_ray, start_ray\n"
+        "from navigator.offline.sweep import import_ray, start_ray\n"
         "ray = import_ray(None)\n"
         "start_ray(ray, None, 1, False)\n"
         "ray.get(ray.remote(lambda: 1).remote())\n"  # a worker is up too
@@ -174,13 +175,6 @@ def test_a_local_sweep_ray_listens_on_loopback_only():
     assert found["node"] == "127.0.0.1"
     assert found["listening"], "no Ray server found listening"
     assert all(loopback(ip) for _, ip in found["listening"]), found["listening"]
-
-
-def loopback(ip: str) -> bool:
-    import ipaddress
-
-    addr = ipaddress.ip_address(ip)
-    return (getattr(addr, "ipv4_mapped", None) or addr).is_loopback
 
 
 def test_an_interrupted_sweep_writes_what_it_finished(tmp_path):

@@ -77,7 +77,7 @@ def _synthetic_field(s: int = 256):
 
 def test_verge_paste_covers_the_rows_beyond_a_kept_row_with_vegetation_and_drops_their_labels():
     from navigator.perception.orientation import vegetation
-    from navigator.perception.training import _row_lines, paste_verge
+    from training.paste import _row_lines, paste_verge
 
     rgb, label = _synthetic_field()
     rows_before = len(_row_lines(label))
@@ -98,7 +98,7 @@ def test_verge_paste_covers_the_rows_beyond_a_kept_row_with_vegetation_and_drops
 
 
 def test_a_row_the_verge_leaves_in_view_keeps_its_label():
-    from navigator.perception.training import paste_verge
+    from training.paste import paste_verge
 
     rgb, label = _synthetic_field()
     green = np.zeros((200, 32, 32, 3), np.uint8)
@@ -115,7 +115,7 @@ def test_tramline_paste_lets_in_a_bare_strip_and_keeps_the_rows_beyond():
     import cv2
 
     from navigator.perception.orientation import vegetation
-    from navigator.perception.training import _row_lines, paste_tramline
+    from training.paste import _row_lines, paste_tramline
 
     s = 256
     rgb = np.full((s, s, 3), (120, 100, 80), np.uint8)
@@ -140,7 +140,7 @@ def test_tramline_paste_lets_in_a_bare_strip_and_keeps_the_rows_beyond():
 
 
 def test_tramline_paste_leaves_a_frame_without_a_neighbour_alone():
-    from navigator.perception.training import paste_tramline
+    from training.paste import paste_tramline
 
     rgb = np.zeros((64, 64, 3), np.uint8)
     label = np.zeros((64, 64), np.uint8)
@@ -164,7 +164,7 @@ def erode(m: np.ndarray, r: int) -> np.ndarray:
 
 
 def test_verge_paste_leaves_a_frame_with_a_single_row_alone():
-    from navigator.perception.training import paste_verge
+    from training.paste import paste_verge
 
     rgb = np.zeros((64, 64, 3), np.uint8)
     label = np.zeros((64, 64), np.uint8)
@@ -182,7 +182,7 @@ def test_weed_paste_scatters_vegetation_between_the_rows_and_leaves_the_label_al
     import cv2
 
     from navigator.perception.orientation import vegetation
-    from navigator.perception.training import paste_weeds
+    from training.paste import paste_weeds
 
     rgb, label = _synthetic_field()
     green = np.zeros((200, 32, 32, 3), np.uint8)
@@ -203,7 +203,7 @@ def test_train_rejects_a_weed_paste_share_outside_0_1(tiny_set, tmp_path, capsys
 
 
 def test_draw_weights_keep_the_folder_share_and_emphasise_the_named_frames():
-    from navigator.perception.training import draw_weights
+    from training.data import draw_weights
 
     marked = np.array([True, True] + [False] * 6)
     w = draw_weights(marked, 0.7, 4.0)
@@ -214,7 +214,7 @@ def test_draw_weights_keep_the_folder_share_and_emphasise_the_named_frames():
 
 
 def test_weed_patches_come_from_between_the_rows_never_from_a_row():
-    from navigator.perception.training import weed_patches
+    from training.paste import weed_patches
 
     rgb, label = _synthetic_field()
     rng = np.random.default_rng(0)

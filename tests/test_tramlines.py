@@ -12,8 +12,8 @@ from navigator.behaviour.row_switching import RowSwitcher, RowSwitchState
 from navigator.behaviour.votes import RowsBeside, TurnVote
 from navigator.robot.protocols import Pose2D
 from navigator.robot.sim.field import FieldConfig, FieldConfigError, generate_field, load_field_config
-from tests.test_collaborators import _hist
-from tests.test_row_switching import IdealRobot, good_script, plan, run
+from tests.helpers.built import lateral_histogram
+from tests.helpers.switching import IdealRobot, good_script, plan, run
 
 
 def test_tramline_every_n_leaves_rows_unsown_inside_the_field():
@@ -69,15 +69,15 @@ def test_the_tyre_track_is_drawn_where_the_row_would_be():
 
 def test_a_row_beyond_an_empty_line_is_two_spacings_across():
     beside = RowsBeside()
-    beside.add(_hist({0.0: 200.0, -0.6: 220.0, -1.2: 110.0, 0.6: 15.0, 1.2: 120.0}))  # unsown on the left
+    beside.add(lateral_histogram({0.0: 200.0, -0.6: 220.0, -1.2: 110.0, 0.6: 15.0, 1.2: 120.0}))  # unsown on the left
     assert beside.spacing == pytest.approx(0.6, abs=0.03)
     assert beside.next_row_across("left") == 2 and beside.rows_to_next("left") == 2
     assert beside.next_row_across("right") == 1 and beside.rows_to_next("right") == 1
     beside.new_row()
-    beside.add(_hist({0.0: 200.0, -0.6: 220.0, 0.6: 90.0, 1.2: 120.0}))  # a neighbour with gaps: still the next row
+    beside.add(lateral_histogram({0.0: 200.0, -0.6: 220.0, 0.6: 90.0, 1.2: 120.0}))  # a neighbour with gaps: still the next row
     assert beside.rows_to_next("left") == 1
     beside.new_row()
-    beside.add(_hist({0.0: 200.0, -0.6: 220.0, -1.2: 110.0}))  # nothing on the left: the field's edge
+    beside.add(lateral_histogram({0.0: 200.0, -0.6: 220.0, -1.2: 110.0}))  # nothing on the left: the field's edge
     assert beside.next_row_across("left") is None and beside.rows_to_next("left") == 1
 
 
@@ -101,7 +101,7 @@ def test_a_switch_across_an_unsown_row_takes_the_row_two_spacings_away():
 
 
 def test_a_trial_crosses_the_tramline_without_ending_the_field_early(tmp_path):
-    from navigator.trial import TrialOptions, run_trial
+    from navigator.offline.trial import TrialOptions, run_trial
 
     toml = tmp_path / "tiny-tramline.toml"
     toml.write_text('name = "tiny-tramline"\nrows = 5\nrow_length = 3.0\nheadland = 3.0\nunsown_rows = [2]\n')
@@ -122,13 +122,13 @@ def test_the_field_edge_is_not_believed_where_rows_go_on_beside_the_row():
     for _ in range(20):
         vote.add("left")  # the edge on the right on every frame
     beside = RowsBeside()
-    beside.add(_hist({0.0: 200.0, 0.6: 220.0, 1.2: 110.0}))  # nothing on the right: the true edge
+    beside.add(lateral_histogram({0.0: 200.0, 0.6: 220.0, 1.2: 110.0}))  # nothing on the right: the true edge
     assert not_the_edge("right", vote, beside, gappy_share=0.2) is None
     beside.new_row()
-    beside.add(_hist({0.0: 200.0, 0.6: 220.0, -0.6: 57.0}))  # a quarter of a row on the right: a row with gaps
+    beside.add(lateral_histogram({0.0: 200.0, 0.6: 220.0, -0.6: 57.0}))  # a quarter of a row on the right: a row with gaps
     e = not_the_edge("right", vote, beside, gappy_share=0.2)
     assert e is not None and "a row with gaps, not the field's edge" in e.text and "26%" in e.text
     beside.new_row()
-    beside.add(_hist({0.0: 200.0, 0.6: 220.0, -0.6: 10.0, -1.2: 100.0}))  # an unsown row, then rows
+    beside.add(lateral_histogram({0.0: 200.0, 0.6: 220.0, -0.6: 10.0, -1.2: 100.0}))  # an unsown row, then rows
     e = not_the_edge("right", vote, beside, gappy_share=0.2)
     assert e is not None and "2 spacings across beyond a bare strip" in e.text

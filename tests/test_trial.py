@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 
 from navigator.cli import main
+from navigator.offline.trial import TrialError, check_fit, corner_start
 from navigator.robot.sim.field import FieldConfig, generate_field
-from navigator.trial import TrialError, check_fit, corner_start
 
 KEYS = (
     "rows_total",

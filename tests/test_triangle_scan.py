@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from navigator.perception.triangle_scan import ComplementaryFilter, RowLine, TsmConfig, triangle_scan
-from tests.synth import perspective_rows, x_on_line
+from tests.helpers.synth import perspective_rows, x_on_line
 
 
 def test_vertical_row_in_the_middle():
@@ -113,7 +113,7 @@ def test_complementary_filter_smooths_and_skips_missing_rows():
 
 
 def test_paper_profile_finds_a_centred_row():
-    from tests.synth import perspective_rows
+    from tests.helpers.synth import perspective_rows
 
     m = perspective_rows(vp=(256.0, -100.0), bottoms=(-44.0, 256.0, 556.0))
     ln = triangle_scan(m, TsmConfig.paper())
@@ -188,7 +188,7 @@ def test_paper_profile_falls_back_to_the_published_anchor_and_clamps_the_base():
 
 
 def test_paper_profile_scales_to_other_mask_sizes():
-    from tests.synth import perspective_rows
+    from tests.helpers.synth import perspective_rows
 
     m = perspective_rows(vp=(256.0, -100.0), bottoms=(-44.0, 300.0, 556.0))
     small = cv2_resize(m, 256)

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from navigator.events import Event
+from navigator.core.events import Event
 
 
 @dataclass(frozen=True)

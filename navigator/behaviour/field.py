@@ -33,9 +33,9 @@ from navigator.behaviour.switch_supervisor import SwitchSupervisor
 from navigator.behaviour.views import GroundView, RowView, reentry_in_odometry, tsm_or_tracked
 from navigator.behaviour.votes import RowsBeside, last_row_evidence, not_the_edge, opposite
 from navigator.control.row_following import RowFollower, RowFollowingConfig
-from navigator.events import Event, Failure, FieldComplete, OperatorWarning, RowDone
-from navigator.geometry import CameraIntrinsics, CameraMount, Line2D
-from navigator.messages import Behaviour
+from navigator.core.events import Event, Failure, FieldComplete, OperatorWarning, RowDone
+from navigator.core.geometry import CameraIntrinsics, CameraMount, Line2D
+from navigator.core.messages import Behaviour
 from navigator.perception.orientation import OrientationConfig
 from navigator.perception.pipeline import Detection
 from navigator.robot.protocols import CameraFrame, Pose2D, VelocityCommand

@@ -14,8 +14,8 @@ from navigator.behaviour.row_switching import hold_line_command
 from navigator.behaviour.views import GroundView, RowView, on_expected_line, tsm_or_tracked
 from navigator.behaviour.votes import RowsBeside, TurnVote
 from navigator.control.row_following import RowFollower
-from navigator.events import Event
-from navigator.geometry import Line2D
+from navigator.core.events import Event
+from navigator.core.geometry import Line2D
 from navigator.perception.pipeline import Detection
 from navigator.robot.protocols import CameraFrame, Pose2D, VelocityCommand
 

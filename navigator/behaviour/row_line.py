@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from navigator.geometry import Line2D, RowPose, wrap_angle
+from navigator.core.geometry import Line2D, RowPose, wrap_angle
 
 
 @dataclass(frozen=True)

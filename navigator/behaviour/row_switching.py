@@ -32,7 +32,7 @@ import math
 from dataclasses import dataclass, field
 from enum import Enum
 
-from navigator.geometry import Line2D
+from navigator.core.geometry import Line2D
 from navigator.robot.protocols import Pose2D, VelocityCommand, wrap_angle
 from navigator.robot.robot import HEXMAN
 

@@ -10,8 +10,8 @@ import numpy as np
 
 from navigator.behaviour.row_line import RowOffset, offset_from_line
 from navigator.behaviour.row_switching import RowSwitchConfig, RowSwitcher, RowSwitchState, SwitchInput, SwitchOutput, SwitchPlan
-from navigator.events import Event
-from navigator.geometry import RowPose
+from navigator.core.events import Event
+from navigator.core.geometry import RowPose
 from navigator.robot.protocols import wrap_angle
 
 

@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass
 
 from navigator.control.row_following import RowFollower
-from navigator.geometry import (
+from navigator.core.geometry import (
     CameraIntrinsics,
     CameraMount,
     Line2D,

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from navigator.events import Event, OperatorWarning
+from navigator.core.events import Event, OperatorWarning
 from navigator.perception.spacing import masses_across, neighbour_masses, spacing_from_histogram
 
 

@@ -29,7 +29,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
             raise UsageError(str(exc)) from exc
     if args.fps is not None and not 0.5 <= args.fps <= 120:
         raise UsageError("--fps must be between 0.5 and 120")
-    from navigator.replay import ReplayError, open_recording, replay
+    from navigator.offline.replay import ReplayError, open_recording, replay
 
     try:
         rec = open_recording(Path(args.path), profile, args.camera_topic, args.depth_topic, args.fps)

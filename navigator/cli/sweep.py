@@ -9,8 +9,8 @@ from navigator.cli.common import Help, UsageError, add_look_option, check_look, 
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    from navigator.offline.sweep import SweepError, parse_corners, parse_seeds, plan, run_sweep
     from navigator.robot.sim.field import FieldConfigError, load_field_config
-    from navigator.sweep import SweepError, parse_corners, parse_seeds, plan, run_sweep
 
     out = output_folder(args.out, "--out")
     fields = [f.strip() for f in args.fields.split(",") if f.strip()]
@@ -39,7 +39,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.update(1)
 
-    from navigator.sweep import finished
+    from navigator.offline.sweep import finished
 
     resumed = sum(1 for t in tasks if finished(out, t) is not None)
     if bar is not None and resumed:

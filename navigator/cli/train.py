@@ -6,11 +6,11 @@ import argparse
 from pathlib import Path
 
 from navigator.cli.common import Help, UsageError, check_threads, output_folder
-from navigator.paths import shared_dataset
+from navigator.core.paths import shared_dataset
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    from navigator.perception.training import TrainConfig, TrainInputError, train
+    from training.fit import TrainConfig, TrainInputError, train
 
     data = [Path(d) for d in args.data] if args.data else []
     val = Path(args.val) if args.val else None

@@ -21,8 +21,8 @@ from navigator.evaluate.trial import PAPER
 def cmd_trial(args: argparse.Namespace) -> int:
     import json
 
+    from navigator.offline.trial import CORNERS, TrialError, TrialOptions, run_trial
     from navigator.robot.sim.field import FieldConfigError
-    from navigator.trial import CORNERS, TrialError, TrialOptions, run_trial
 
     corners = CORNERS if args.corner == "all" else (args.corner,)
     try:

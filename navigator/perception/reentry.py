@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from navigator.geometry import CameraIntrinsics
+from navigator.core.geometry import CameraIntrinsics
 from navigator.perception.linescan import PreparedMask, line_sums, peak_centre, prepare_mask
 from navigator.perception.sweeps import side_sweep
 from navigator.perception.triangle_scan import RowLine

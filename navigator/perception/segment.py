@@ -22,34 +22,6 @@ class ModelError(RuntimeError):
     """The segmentation weights are missing or unusable."""
 
 
-def to_tensor(batch_rgb: np.ndarray):
-    """(N,H,W,3) uint8 RGB -> float tensor (N,3,H,W) in [0,1]."""
-    import torch
-
-    return torch.from_numpy(np.ascontiguousarray(batch_rgb.transpose(0, 3, 1, 2))).float().div_(255.0)
-
-
-def export_onnx(model, path: Path, size: int = INPUT_SIZE) -> None:
-    import warnings
-
-    import torch
-
-    model.eval()
-    dummy = torch.zeros(1, 3, size, size)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # the TorchScript exporter's deprecation notices
-        torch.onnx.export(
-            model,
-            dummy,
-            str(path),
-            input_names=["image"],
-            output_names=["logits"],
-            opset_version=17,
-            dynamo=False,
-            dynamic_axes={"image": {0: "batch"}, "logits": {0: "batch"}},
-        )
-
-
 @dataclass(frozen=True)
 class SkeletonMap:
     """Skeleton probabilities at the network's output resolution, plus the scale back to

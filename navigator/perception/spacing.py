@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from navigator.geometry import CameraIntrinsics, CameraMount, row_pose_from_image_line
+from navigator.core.geometry import CameraIntrinsics, CameraMount, row_pose_from_image_line
 from navigator.perception.linescan import PreparedMask, prepare_mask
 from navigator.perception.triangle_scan import RowLine
 

@@ -9,7 +9,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from navigator.geometry import CameraIntrinsics, CameraMount, wrap_angle
+from navigator.core.geometry import CameraIntrinsics, CameraMount, wrap_angle
 
 __all__ = ["Camera", "CameraFrame", "Clock", "Drive", "Odometry", "OdometryReading", "Pose2D", "VelocityCommand", "wrap_angle"]
 

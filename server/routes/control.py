@@ -6,7 +6,7 @@ from fastapi import APIRouter, Depends
 from fastapi.responses import JSONResponse
 from pydantic import ConfigDict, Field
 
-from navigator.messages import EStop, EStopReset, Motion, Pause, Release, Resume, Start, Stop, Takeover, Teleop
+from navigator.core.messages import EStop, EStopReset, Motion, Pause, Release, Resume, Start, Stop, Takeover, Teleop
 from server import deps
 from server.schemas import COMMAND_RESPONSES
 from server.supervisor import Supervisor
@@ -46,7 +46,7 @@ def _refused(sup: Supervisor, message: str) -> JSONResponse:
 
 def _lease_of(sup: Supervisor):
     """The lease, while the navigator is in manual mode (a stop, e-stop or fault ends it)."""
-    from navigator.messages import Mode
+    from navigator.core.messages import Mode
 
     st, lease = sup.snap.state, sup.lease.current
     if lease is not None and (not sup.alive or (sup.snap.seq > lease.issued_seq and (st is None or st.mode is not Mode.MANUAL))):

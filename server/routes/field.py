@@ -7,9 +7,9 @@ from __future__ import annotations
 from fastapi import APIRouter, HTTPException, Request
 
 from navigator.evaluate.metrics import ROW_DONE
-from navigator.presentation import field_map, palette
+from navigator.presentation.palette import field_map, palette
 from navigator.robot.robot import HEXMAN
-from navigator.runtime import NavigatorConfig
+from navigator.runtime.navigator import NavigatorConfig
 from server import deps
 from server.schemas import ErrorDetail
 

@@ -9,7 +9,7 @@ import time
 from fastapi import APIRouter, HTTPException, Request, WebSocket, WebSocketDisconnect
 from fastapi.responses import Response, StreamingResponse
 
-from navigator.messages import PerceptionMsg
+from navigator.core.messages import PerceptionMsg
 from server import deps
 from server.schemas import ErrorDetail
 from server.supervisor import Supervisor

@@ -13,8 +13,8 @@ from collections import deque
 
 import numpy as np
 
-from navigator.clock import WallClock
-from navigator.geometry import CameraIntrinsics, CameraMount
+from navigator.core.clock import WallClock
+from navigator.core.geometry import CameraIntrinsics, CameraMount
 from navigator.robot.protocols import CameraFrame, OdometryReading, Pose2D, VelocityCommand
 from navigator.robot.robot import Robot
 from navigator.robot.ros2 import convert, dds, msgs

@@ -8,7 +8,7 @@ import math
 import cv2
 import numpy as np
 
-from navigator.geometry import CameraIntrinsics
+from navigator.core.geometry import CameraIntrinsics
 from navigator.robot.protocols import OdometryReading, Pose2D, VelocityCommand
 
 

@@ -10,7 +10,7 @@ from typing import Literal
 import tomllib
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from navigator.geometry import CameraIntrinsics, CameraMount
+from navigator.core.geometry import CameraIntrinsics, CameraMount
 
 PROFILE_DIR = Path(__file__).parent / "profiles"
 

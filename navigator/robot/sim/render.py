@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from navigator.geometry import CameraIntrinsics, CameraMount
+from navigator.core.geometry import CameraIntrinsics, CameraMount
 from navigator.robot.protocols import Pose2D
 from navigator.robot.sim.field import Field
 

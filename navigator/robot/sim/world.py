@@ -7,8 +7,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from navigator.clock import SimClock
-from navigator.geometry import CameraIntrinsics, CameraMount
+from navigator.core.clock import SimClock
+from navigator.core.geometry import CameraIntrinsics, CameraMount
 from navigator.robot.protocols import CameraFrame, OdometryReading, Pose2D, VelocityCommand
 from navigator.robot.sim.field import Field, FieldConfig, generate_field
 from navigator.robot.sim.kinematics import RobotConfig, SkidSteerRobot, SlipConfig

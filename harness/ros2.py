@@ -1,4 +1,4 @@
-"""Helpers for the ROS 2 tests: a DDS domain of their own (loopback only), a test subscriber
+"""For the ROS 2 tests and benchmarks: a DDS domain of their own (loopback only), a test subscriber
 on the velocity topic, and the simulated robot as a separate process."""
 
 from __future__ import annotations
@@ -65,6 +65,6 @@ class SimRobotProcess:
         )
 
     def close(self) -> None:
-        from tests.serverutil import stop_group
+        from harness.serve import stop_group
 
         stop_group(self.proc)

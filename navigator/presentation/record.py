@@ -16,7 +16,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from navigator.presentation import MODE_COLOURS, STATE_COLOURS, state_label
+from navigator.presentation.palette import MODE_COLOURS, STATE_COLOURS, state_label
 from navigator.robot.robot import HEXMAN, RobotBody
 
 log = logging.getLogger(__name__)

@@ -22,9 +22,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 from navigator.behaviour.field import FieldNavigationConfig, FieldNavigator, Outcome
-from navigator.estimation import HeadingFilterConfig, PoseEstimator
-from navigator.events import Event, OperatorWarning
-from navigator.messages import (
+from navigator.core.events import Event, OperatorWarning
+from navigator.core.messages import (
     Behaviour,
     CmdMsg,
     Command,
@@ -34,11 +33,12 @@ from navigator.messages import (
     SensorMsg,
     TimingsMsg,
 )
-from navigator.modes import ModeMachine
-from navigator.reporting import in_frame_of, perception_msg, pose_msg
 from navigator.robot.protocols import CameraFrame, VelocityCommand
 from navigator.robot.robot import Robot
-from navigator.sensor_guard import SensorWatch, depth_problem, frame_problem, slowed
+from navigator.runtime.estimation import HeadingFilterConfig, PoseEstimator
+from navigator.runtime.modes import ModeMachine
+from navigator.runtime.reporting import in_frame_of, perception_msg, pose_msg
+from navigator.runtime.sensor_guard import SensorWatch, depth_problem, frame_problem, slowed
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from navigator.messages import Command, EStop, EStopReset, Mode, Pause, Release, Resume, Start, Stop, Takeover, Teleop
+from navigator.core.messages import Command, EStop, EStopReset, Mode, Pause, Release, Resume, Start, Stop, Takeover, Teleop
 from navigator.robot.protocols import VelocityCommand
 
 

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from navigator.behaviour.field import FieldNavigationConfig
 from navigator.robot.protocols import Pose2D
 from navigator.robot.robot import sim_robot
-from navigator.runtime import Navigator, NavigatorConfig
+from navigator.runtime.navigator import Navigator, NavigatorConfig
 
 CORNERS = ("S1", "S2", "S3", "S4")
 

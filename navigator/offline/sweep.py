@@ -64,7 +64,7 @@ def parse_seeds(text: str) -> list[int]:
 
 
 def parse_corners(text: str) -> list[str]:
-    from navigator.trial import CORNERS
+    from navigator.offline.trial import CORNERS
 
     if text == "all":
         return list(CORNERS)
@@ -90,8 +90,8 @@ def run_task(task: TrialTask, record_failures: bool = False) -> tuple[dict, dict
     its error, never a failed sweep."""
     import tempfile
 
+    from navigator.offline.trial import TrialError, TrialOptions, run_trial
     from navigator.robot.sim.field import FieldConfigError
-    from navigator.trial import TrialError, TrialOptions, run_trial
 
     t0 = time.perf_counter()
     files: dict[str, bytes] = {}

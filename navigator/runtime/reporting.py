@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from navigator.messages import PerceptionMsg, PoseMsg
+from navigator.core.messages import PerceptionMsg, PoseMsg
 from navigator.robot.protocols import Pose2D
 
 

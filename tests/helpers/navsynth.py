@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from navigator.geometry import CameraIntrinsics, CameraMount
+from navigator.core.geometry import CameraIntrinsics, CameraMount
 from navigator.perception.end_of_row import EndOfRow
 from navigator.perception.orientation import TurnDecision
 from navigator.perception.pipeline import Detection

@@ -18,10 +18,10 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from navigator.core.events import OperatorWarning
+from navigator.core.messages import Behaviour, Mode, NavigatorState, Start
 from navigator.evaluate.trial import CornerRecord, evaluate_corner, json_default, new_track_log, summarise
-from navigator.events import OperatorWarning
-from navigator.messages import Behaviour, Mode, NavigatorState, Start
-from navigator.session import CORNERS, corner_start, sim_session
+from navigator.runtime.session import CORNERS, corner_start, sim_session
 
 __all__ = ["CORNERS", "TrialError", "TrialOptions", "TrialResult", "check_fit", "corner_start", "run_corner", "run_trial"]
 
@@ -130,7 +130,7 @@ def run_corner(opts: TrialOptions, corner: str) -> CornerRecord:
     rrd = Path(opts.out) / f"{corner}.rrd" if opts.record and opts.out is not None else None
 
     def recorder(f):
-        from navigator.record import RerunRecorder
+        from navigator.presentation.record import RerunRecorder
 
         return RerunRecorder(rrd, recording_id=f"trial-{f.config.name}-{opts.seed}-{corner}", image_every=opts.image_every, field=f)
 

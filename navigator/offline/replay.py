@@ -23,12 +23,12 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from navigator.clock import SimClock
-from navigator.geometry import CameraIntrinsics
-from navigator.messages import Start
+from navigator.core.clock import SimClock
+from navigator.core.geometry import CameraIntrinsics
+from navigator.core.messages import Start
 from navigator.robot.protocols import CameraFrame, OdometryReading, Pose2D, VelocityCommand, wrap_angle
 from navigator.robot.robot import Robot
-from navigator.runtime import Navigator, NavigatorConfig
+from navigator.runtime.navigator import Navigator, NavigatorConfig
 
 CSV_COLUMNS = ["stamp", "top_x", "bottom_x", "angle_deg", "offset_px", "eor_y", "turn", "v", "w", "fsm_state"]
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
@@ -352,7 +352,7 @@ def replay(
     """Run the navigator in shadow mode over ``recording``; write replay.csv, replay.rrd and
     summary.json in ``out``. A read error keeps the frames read so far (``result.error``)."""
     from navigator.behaviour.field import FieldNavigationConfig
-    from navigator.record import RerunRecorder, encode_frame
+    from navigator.presentation.record import RerunRecorder, encode_frame
     from navigator.robot.robot import RobotBody
     from navigator.robot.ros2.profile import Mount, RobotProfile
 
@@ -439,7 +439,7 @@ def record_sim_bag(field: str, seed: int, seconds: float, out, profile, corner: 
     from navigator.robot.ros2 import msgs
     from navigator.robot.ros2.bag import BagWriter
     from navigator.robot.ros2.sim_node import camera_info_message, depth_message, image_message, imu_message, odometry_message
-    from navigator.session import sim_session
+    from navigator.runtime.session import sim_session
 
     session = sim_session(field, seed, corner, fps=fps, always_capture=True)
     nav = session.navigator

@@ -3,7 +3,7 @@ carries on a timeline. The recordings use it; the supervisor serves it to the da
 
 from __future__ import annotations
 
-from navigator.messages import Behaviour
+from navigator.core.messages import Behaviour
 
 STATE_COLOURS: dict[str, tuple[int, int, int]] = {
     "A": (230, 159, 0),

@@ -1,0 +1,1 @@
+"""How the navigator is shown: the one palette, field maps, and the rerun recordings."""
