@@ -128,6 +128,7 @@ def run_case(c: dict) -> dict:
     cfg = world.field.config
     max_t = cfg.rows * (cfg.row_length / 0.3 * 2.0 + 60.0) + 60.0
     pending = _commands(c)
+    advance = nav.robot.link.advance if hasattr(nav.robot, "link") else nav.robot.advance  # (before the robot kinds: advance)
     nav.submit(Start(source="digest"))
     t0 = nav.robot.clock.now()
     steps: list[str] = []
@@ -145,7 +146,7 @@ def run_case(c: dict) -> dict:
             break
         if nav.robot.clock.now() - t0 > max_t:
             break
-        nav.robot.advance(nav.config.period)
+        advance(nav.config.period)
     return {
         "case": case_name(c),
         "steps": len(steps),

@@ -13,6 +13,7 @@ import contextlib
 import threading
 import time
 from contextlib import asynccontextmanager
+from dataclasses import replace
 
 from fastapi import FastAPI, Request
 from fastapi.exception_handlers import http_exception_handler
@@ -25,7 +26,6 @@ from server import deps
 from server.deps import ServeSettings, Views
 from server.guards import Guards
 from server.memory import trim_forever
-from server.navproc import NavProcConfig
 from server.routes import control, field, recordings, state
 from server.routes.state import state_json
 from server.runs import RunStore
@@ -36,38 +36,10 @@ WEB = deps.WEB
 
 
 def _supervisor(settings: ServeSettings, store: RunStore) -> Supervisor:
-    config = NavProcConfig(
-        field=settings.field,
-        seed=settings.seed,
-        direction=settings.direction,
-        rows=settings.rows,
-        data=str(store.root),
-        camera=settings.camera,
-        fps=settings.fps,
-        record=settings.record,
-        rerun_grpc_port=settings.rerun_grpc_port,
-        robot=settings.robot,
-        robot_config=settings.robot_config,
-        domain_id=settings.domain_id,
-        dds_interface=settings.dds_interface,
-        faults=settings.faults,
-        look=settings.look,
-        map_field=settings.robot == "sim" or _has_ground_truth(settings),
-    )
-    safety = None
-    if settings.robot == "ros2":
-        from navigator.robot.ros2.profile import load_profile
-        from server.safety import ZeroVelocity
-
-        safety = ZeroVelocity(load_profile(settings.robot_config or "sim-ros2"), settings.domain_id, settings.dds_interface)
-    return Supervisor(config, heartbeat_timeout=settings.heartbeat_timeout, safety=safety)
-
-
-def _has_ground_truth(settings: ServeSettings) -> bool:
-    """A ROS 2 robot with a true pose is the simulator: its field is the map (a real one has none)."""
-    from navigator.robot.ros2.profile import load_profile
-
-    return load_profile(settings.robot_config or "sim-ros2").topics.ground_truth is not None
+    """The navigator process's supervisor, with the robot kind's own zero-velocity writer."""
+    nav = settings.navigator
+    safety = nav.robot_kind().safety(nav.robot_options)
+    return Supervisor(replace(nav, data=str(store.root)), heartbeat_timeout=settings.heartbeat_timeout, safety=safety)
 
 
 async def _start_scene(sup: Supervisor, settings: ServeSettings, views: Views, scene_factory) -> None:
@@ -118,7 +90,7 @@ def create_app(settings: ServeSettings, supervisor: Supervisor | None = None, sc
         trimmer = asyncio.create_task(trim_forever())
         if settings.viser_port is not None:
             app.state.scene_task = asyncio.create_task(_start_scene(sup, settings, views, scene_factory))
-        if settings.rerun_web_port is not None and settings.rerun_grpc_port is not None:
+        if settings.rerun_web_port is not None and settings.navigator.rerun_grpc_port is not None:
             with contextlib.suppress(Exception):
                 import rerun as rr
 

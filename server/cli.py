@@ -17,6 +17,7 @@ import uvicorn
 
 from server.app import create_app
 from server.deps import ServeSettings
+from server.navproc import NavProcConfig
 
 GRACEFUL_S = 2.0  # what open streams get to finish after the robot has stopped
 
@@ -61,30 +62,37 @@ def show_token(token: str, data: Path) -> str:
     return f"rownav: control token written to {path} (this user only; the output is not a terminal, so it is not shown)"
 
 
-def serve(args: argparse.Namespace, data: Path, token: str, generated: bool) -> int:
-    settings = ServeSettings(
-        token=token,
-        data=data,
+def settings_from(args: argparse.Namespace, data: Path, token: str, kind, options: dict) -> ServeSettings:
+    """The one settings object of a served run, from the checked options (``navigator.cli.serve``)."""
+    from navigator.robot.kinds import kind_module
+
+    navigator = NavProcConfig(
         field=args.field,
         seed=args.seed,
         direction=args.direction,
         rows=args.rows,
+        data=str(data),
+        rerun_grpc_port=None if args.no_rerun else args.rerun_grpc_port,
+        look=args.look,
+        robot=kind.name,
+        robot_module=kind_module(kind),
+        robot_options=options,
+    )
+    return ServeSettings(
+        token=token,
+        navigator=navigator,
         host=args.host,
         port=args.port,
         viser_port=None if args.no_viser else args.viser_port,
         rerun_web_port=None if args.no_rerun else args.rerun_port,
-        rerun_grpc_port=None if args.no_rerun else args.rerun_grpc_port,
-        robot=args.robot,
-        robot_config=args.robot_config,
-        domain_id=args.domain_id,
-        dds_interface=args.dds_interface,
-        faults=args.fault,
-        look=args.look,
     )
+
+
+def serve(args: argparse.Namespace, data: Path, token: str, generated: bool, kind, options: dict) -> int:
+    settings = settings_from(args, data, token, kind, options)
     app = create_app(settings)
     url = f"http://{args.host}:{args.port}/"
-    robot = "simulated robot" if args.robot == "sim" else f"ROS 2 robot {args.robot_config}, DDS domain {args.domain_id}"
-    print(f"rownav: dashboard at {url}  ({robot}, field {args.field}, seed {args.seed})", flush=True)
+    print(f"rownav: dashboard at {url}  ({kind.describe(options)}, field {args.field}, seed {args.seed})", flush=True)
     if beyond_loopback(args.host):
         print(
             f"rownav: warning: listening on {args.host}, beyond this machine: anyone who can reach it sees the state, the camera and "

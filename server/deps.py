@@ -4,12 +4,13 @@ settings, the optional views, and the token and operator checks of control reque
 from __future__ import annotations
 
 import hmac
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated
 
 from fastapi import Depends, Header, HTTPException, Request
 
+from server.navproc import NavProcConfig
 from server.runs import RunStore
 from server.supervisor import Supervisor
 
@@ -18,29 +19,19 @@ WEB = Path(__file__).resolve().parent.parent / "web"  # the dashboard and the re
 
 @dataclass(frozen=True)
 class ServeSettings:
+    """The supervisor's settings; what the navigator process needs is ``navigator``, passed on whole."""
+
     token: str
-    data: Path = Path("runs")
-    field: str = "paper-sugar-beet"
-    seed: int = 0
-    direction: str | None = None  # initial turn (None: from O_F)
-    rows: int | None = None  # rows to cover (None: the last row is found by O_F)
+    navigator: NavProcConfig = field(default_factory=NavProcConfig)
     host: str = "127.0.0.1"
     port: int = 8000
     viser_port: int | None = 8081
     rerun_web_port: int | None = 9090
-    rerun_grpc_port: int | None = 9876
-    camera: tuple[int, int] = (480, 360)
-    fps: float = 10.0
-    max_linear: float = 1.0
-    max_angular: float = 1.5
     heartbeat_timeout: float = 1.0
-    record: bool = True
-    robot: str = "sim"  # sim, or ros2 (over DDS, with robot_config)
-    robot_config: str | None = None  # profile name or TOML path
-    domain_id: int = 0
-    dds_interface: str | None = None
-    faults: str | None = None  # --fault SPEC (the simulated robot)
-    look: str = "stylised"  # --look: the simulated camera's look
+
+    @property
+    def data(self) -> Path:
+        return Path(self.navigator.data)
 
 
 @dataclass

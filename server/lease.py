@@ -30,3 +30,21 @@ class ManualLease:
 
     def clear(self) -> None:
         self.current = None
+
+
+class TeleopDeadman:
+    """The supervisor's own dead-man for manual control: teleop commands silent for the
+    navigator's teleop time while in manual mode fire it once (zero velocity from outside the
+    navigator), until the next teleop command."""
+
+    def __init__(self) -> None:
+        self.last: float | None = None  # monotonic time of the last teleop forwarded
+
+    def teleop(self, now: float) -> None:
+        self.last = now
+
+    def fires(self, now: float, manual: bool, timeout: float) -> bool:
+        if self.last is not None and manual and now - self.last > timeout:
+            self.last = None
+            return True
+        return False

@@ -31,6 +31,8 @@ from server.runs import recording_url
 
 @dataclass(frozen=True)
 class NavProcConfig:
+    """What the navigator process is started with: the one copy of a served run's settings."""
+
     field: str = "paper-sugar-beet"
     seed: int = 0
     corner: str = "S1"
@@ -43,13 +45,15 @@ class NavProcConfig:
     record: bool = True
     rerun_grpc_port: int | None = None  # live rerun stream (None: off)
     rerun_host: str = "127.0.0.1"
-    robot: str = "sim"  # sim (in this process) or ros2 (over DDS)
-    robot_config: str | None = None  # the ROS 2 robot's profile (name or TOML path)
-    domain_id: int = 0
-    dds_interface: str | None = None
     look: str = "stylised"  # the simulated camera's look: stylised, or real (photo-textured)
-    map_field: bool = True  # a ROS 2 robot: the field behind it is `field` (a simulated robot), else none
-    faults: str | None = None  # sensor faults injected into the simulated robot (navigator/robot/sim/faults.py)
+    robot: str = "sim"  # the robot's kind (navigator.robot.kinds)
+    robot_module: str | None = None  # the module that registers a kind not built in (imported in this process)
+    robot_options: dict = dataclasses.field(default_factory=dict)  # the kind's own options (a ROS 2 profile, faults)
+
+    def robot_kind(self):
+        from navigator.robot.kinds import robot_kind
+
+        return robot_kind(self.robot, self.robot_module)
 
 
 LIVE_MEMORY_LIMIT = "64MiB"  # what the live rerun server keeps for late viewers (rerun's default, 1 GiB, grew the navigator ~12 MB/min)
@@ -65,7 +69,7 @@ class RunRecorder:
     def __init__(self, store, field, cfg: NavProcConfig, robot, c_distance: float, live_stream=None) -> None:
         from navigator.evaluate.trial import new_track_log
         from navigator.presentation.record import RerunRecorder
-        from navigator.robot.robot import RobotBody
+        from navigator.robot.body import RobotBody
 
         self.store = store
         self.id = store.new_id()
@@ -247,10 +251,12 @@ class NavigatorLink:
         self.finishing: list[threading.Thread] = []
         self._fps_t, self._fps_n, self.fps = time.monotonic(), 0, 0.0
 
-    def _new_run(self) -> RunRecorder:
+    def new_run(self) -> RunRecorder:
+        """A run's recorder, begun now (its run.json says it is under way)."""
         sw = self.session.config.navigation.switch
         run = RunRecorder(self.store, self.session.field, self.cfg, self.nav.robot, sw.robot_length + sw.clearance, self.live)
-        run.damaged = getattr(getattr(self.session, "world", None), "damaged", None)  # the simulator's truth; None on a real robot
+        world = self.session.world
+        run.damaged = world.damaged if world is not None else None  # the simulator's truth; None on a real robot
         run.damaged_before = len(run.damaged) if run.damaged is not None else 0
         return run
 
@@ -293,7 +299,7 @@ class NavigatorLink:
             if fresh:
                 if self.run is not None and nav.state is not None:
                     self.end_run(nav.state)
-                self.run = self._new_run()
+                self.run = self.new_run()
             result = nav.submit(cmd)
             if fresh and not result.accepted:
                 self.run = None
@@ -335,24 +341,13 @@ def _live_stream(cfg: NavProcConfig, nav):
 
 
 def make_session(cfg: NavProcConfig):
-    """The robot this process drives, with its navigator: the simulator, or a ROS 2 robot."""
-    if cfg.robot == "ros2":
-        from navigator.robot.ros2.profile import load_profile
-        from navigator.runtime.session import ros2_session
+    """The robot this process drives, of the configured kind, with its navigator."""
+    from navigator.robot.kinds import RobotJob
+    from navigator.runtime.session import navigator_config, open_session
 
-        profile = load_profile(cfg.robot_config or "sim-ros2")
-        field = cfg.field if cfg.map_field else None
-        return ros2_session(
-            profile, cfg.domain_id, cfg.dds_interface, cfg.fps, cfg.direction, cfg.rows, field, cfg.seed, always_capture=True
-        )
-    from navigator.runtime.session import sim_session
-
-    session = sim_session(cfg.field, cfg.seed, cfg.corner, cfg.camera, cfg.fps, cfg.direction, cfg.rows, always_capture=True, look=cfg.look)
-    if cfg.faults:
-        from navigator.robot.sim.faults import parse_faults, with_faults
-
-        with_faults(session.navigator.robot, parse_faults(cfg.faults))
-    return session
+    job = RobotJob(field=cfg.field, seed=cfg.seed, corner=cfg.corner, camera=cfg.camera, look=cfg.look)
+    config = navigator_config(cfg.fps, cfg.direction, cfg.rows, always_capture=True)
+    return open_session(cfg.robot_kind(), job, cfg.robot_options, config)
 
 
 def warm_up(nav) -> None:

@@ -21,7 +21,7 @@ from pathlib import Path
 from navigator.core.messages import Command, CommandResult, EStop, Mode, NavigatorState, Start, Teleop
 from navigator.runtime.navigator import NavigatorConfig
 from server.channel import command_msg, read_result, read_state
-from server.lease import ManualLease
+from server.lease import ManualLease, TeleopDeadman
 from server.navproc import NavProcConfig, navigator_main
 from server.runs import RunStore
 
@@ -71,7 +71,7 @@ class Supervisor:
         self._started_at = 0.0
         self.listeners: list[Callable[[Snapshot], None]] = []
         self.safety = safety  # server.safety.ZeroVelocity for a robot on the wire, else None
-        self._last_teleop: float | None = None  # monotonic time of the last teleop forwarded (the dead-man)
+        self.deadman = TeleopDeadman()
         self.crash_writer: threading.Thread | None = None  # ends the run of a navigator that died
         self.lease = ManualLease()  # who holds manual control (server/lease.py)
 
@@ -214,7 +214,7 @@ class Supervisor:
             if p is None or self.snap.fault is not None:
                 continue
             now = time.time()
-            self._deadman()
+            self.check_deadman()
             if not p.is_alive():
                 self._fault(f"navigator process exited (exit code {p.exitcode})")
             elif self.snap.hello is None:
@@ -233,11 +233,11 @@ class Supervisor:
         self.snap.runs_ended += 1
         self._notify()
 
-    def _deadman(self) -> None:
-        st, t = self.snap.state, self._last_teleop
+    def check_deadman(self) -> None:
+        """Zero velocity once manual control has had no teleop for the navigator's teleop time."""
+        st = self.snap.state
         timeout = (self.snap.hello or {}).get("teleop_timeout_s", NavigatorConfig().teleop_timeout)  # the navigator's own
-        if t is not None and st is not None and st.mode is Mode.MANUAL and time.monotonic() - t > timeout:
-            self._last_teleop = None
+        if self.deadman.fires(time.monotonic(), st is not None and st.mode is Mode.MANUAL, timeout):
             self.zero_velocity("teleop dead-man")
 
     def _fault(self, cause: str) -> None:
@@ -266,7 +266,7 @@ class Supervisor:
         if isinstance(cmd, EStop):
             self.zero_velocity(f"emergency stop by {cmd.source}")  # before the child hears of it
         elif isinstance(cmd, Teleop):
-            self._last_teleop = time.monotonic()
+            self.deadman.teleop(time.monotonic())
         if isinstance(cmd, Start) and not self.alive:
             await self.spawn()
             t0 = time.monotonic()

@@ -28,7 +28,7 @@ class FieldScene:
         import viser
 
         from navigator.core.geometry import CameraMount
-        from navigator.robot.robot import HEXMAN
+        from navigator.robot.body import HEXMAN
 
         self.field = field
         self.server = viser.ViserServer(host=host, port=port, verbose=False)

@@ -30,7 +30,7 @@ def test_the_mask_is_prepared_once_per_frame_in_a_closed_loop(monkeypatch):
         state = nav.step()
         frames += state.frame is not None
         fsm.add(state.fsm_state)
-        nav.robot.advance(nav.config.period)
+        nav.robot.link.advance(nav.config.period)
     assert frames > 60 and {None, "B"} <= fsm  # followed the row, found R (A) and left it (B)
     assert len(prepared) == frames
 

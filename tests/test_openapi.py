@@ -18,8 +18,9 @@ pytest.importorskip("schemathesis", reason="schemathesis is not installed (it co
 def test_schema_documents_every_status():
     from server.app import create_app
     from server.deps import ServeSettings
+    from server.navproc import NavProcConfig
 
-    spec = create_app(ServeSettings(token="x", data=Path("/tmp/rownav-openapi"))).openapi()
+    spec = create_app(ServeSettings(token="x", navigator=NavProcConfig(data="/tmp/rownav-openapi"))).openapi()
     teleop = spec["paths"]["/api/teleop"]["post"]["responses"]
     assert {"200", "401", "409", "413", "422"} <= set(teleop)
     assert "type" in spec["components"]["schemas"]["ValidationIssue"]["required"]

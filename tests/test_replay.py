@@ -69,7 +69,8 @@ def test_a_recorded_bag_replays_frame_by_frame(bag, tmp_path):
 def test_shadow_commands_match_the_in_process_navigator(bag, tmp_path):
     """The bag carries what the in-process navigator commanded on each frame; the replay's
     navigator, given the same frames and odometry, commands the same."""
-    from navigator.offline.replay import open_recording, replay
+    from navigator.offline.replay import replay
+    from navigator.robot.replay.recordings import open_recording
     from navigator.robot.ros2.profile import load_profile
 
     profile = load_profile("sim-ros2")

@@ -209,14 +209,14 @@ def test_drive_publishes_only_while_engaged_at_the_command_rate(bridge):
     robot.drive.send(VelocityCommand(0.3, 0.0))
     time.sleep(0.5)
     assert log.since(t0) == []  # idle: nothing on the wire
-    robot.engage(True)
+    robot.link.engage(True)
     t1 = time.monotonic()
     robot.drive.send(VelocityCommand(0.3, 0.2))
     time.sleep(1.0)
     got = log.since(t1)
     assert 15 <= len(got) <= 26  # 20 Hz, steadily, with no new command sent
     assert got[-1][1] == pytest.approx(0.3) and got[-1][2] == pytest.approx(0.2)
-    robot.engage(False)
+    robot.link.engage(False)
     t2 = time.monotonic()
     time.sleep(0.6)
     after = log.since(t2)
@@ -225,7 +225,7 @@ def test_drive_publishes_only_while_engaged_at_the_command_rate(bridge):
 
 def test_drive_clamps_to_the_limits_and_ramps_at_the_acceleration_limit(bridge):
     robot, link, log = bridge
-    robot.engage(True)
+    robot.link.engage(True)
     t0 = time.monotonic()
     robot.drive.send(VelocityCommand(5.0, -9.0))
     time.sleep(0.3)
@@ -234,7 +234,7 @@ def test_drive_clamps_to_the_limits_and_ramps_at_the_acceleration_limit(bridge):
     time.sleep(2.0)
     last = log.since(t0)[-1]
     assert last[1] == pytest.approx(1.0) and last[2] == pytest.approx(-1.5)  # clamped to max_linear, max_angular
-    robot.engage(False)
+    robot.link.engage(False)
 
 
 def test_stale_frames_are_not_steered_on_and_silence_is_a_fault(bridge):
@@ -246,7 +246,7 @@ def test_stale_frames_are_not_steered_on_and_silence_is_a_fault(bridge):
     w = dds.Writer(link.dp, "/camera/color/image_raw", msgs.Image, "best_effort", 1)
     time.sleep(0.5)
     w.write(image_message(np.zeros((48, 64, 3), np.uint8), time.time() - 2.0))  # stamped 2 s ago
-    assert robot.wait_frame(2.0)
+    assert robot.link.wait_frame(2.0)
     with pytest.raises(StaleFrameError, match="old"):
         robot.camera.capture()
     w.write(image_message(np.zeros((48, 64, 3), np.uint8), time.time()))
@@ -254,10 +254,10 @@ def test_stale_frames_are_not_steered_on_and_silence_is_a_fault(bridge):
     frame = robot.camera.capture()
     assert frame.rgb.shape == (48, 64, 3) and frame.depth is None
     assert frame.intrinsics.width == 64  # a D435i's view at the frame's size, without CameraInfo or [intrinsics]
-    assert robot.health() == "odometry /odom: nothing received in 0.5 s"
+    assert robot.link.health() == "odometry /odom: nothing received in 0.5 s"
     time.sleep(0.7)
-    assert robot.health() == "camera /camera/color/image_raw silent for 0.5 s"
-    names = {s["name"]: s for s in robot.sensors()}
+    assert robot.link.health() == "camera /camera/color/image_raw silent for 0.5 s"
+    names = {s["name"]: s for s in robot.link.sensors()}
     assert names["color"]["ok"] is False and names["odom"]["age_s"] is None
 
 
@@ -280,13 +280,13 @@ def test_the_supervisor_sends_zero_when_its_own_dead_man_fires():
     sup.snap.hello = {"teleop_timeout_s": 0.3}
     state = type("S", (), {"mode": Mode.MANUAL})()
     sup.snap.state = state
-    sup._last_teleop = time.monotonic()
-    sup._deadman()
+    sup.deadman.teleop(time.monotonic())
+    sup.check_deadman()
     assert safety.stops == []  # fresh teleop
-    sup._last_teleop = time.monotonic() - 0.31
-    sup._deadman()
+    sup.deadman.teleop(time.monotonic() - 0.31)
+    sup.check_deadman()
     assert safety.stops == ["teleop dead-man"]
-    sup._deadman()
+    sup.check_deadman()
     assert safety.stops == ["teleop dead-man"]  # once per silence
 
 

@@ -121,8 +121,7 @@ def test_a_silent_camera_stops_the_robot_and_names_the_topic(tmp_path):
     from navigator.robot.ros2.sim_node import SimRobotNode
     from navigator.robot.sim.field import load_field_config
     from navigator.robot.sim.render import default_intrinsics
-    from navigator.robot.sim.world import SimWorld
-    from navigator.runtime.session import corner_start
+    from navigator.robot.sim.world import SimWorld, corner_start
 
     domain = own_domain() + 1
     world = SimWorld.create(load_field_config("tiny"), seed=0, intrinsics=default_intrinsics(320, 240))

@@ -25,6 +25,7 @@ from navigator.core.messages import (
     Teleop,
     parse_command,
 )
+from navigator.robot.link import NullLink
 from navigator.robot.protocols import OdometryReading, Pose2D, VelocityCommand
 from navigator.robot.robot import Robot
 from navigator.runtime.navigator import Navigator, NavigatorConfig
@@ -76,7 +77,22 @@ class FakeRobot:
         self.clock.advance(dt)
 
     def as_robot(self) -> Robot:
-        return Robot(self, self, self, self.clock, max_linear=1.0, max_angular=1.5, advance=self.advance, ground_truth=lambda: self.pose)
+        return Robot(self, self, self, self.clock, max_linear=1.0, max_angular=1.5, link=FakeLink(self))
+
+
+class FakeLink(NullLink):
+    """The fake robot's world: it moves as commanded, and its pose is the truth."""
+
+    simulated = True
+
+    def __init__(self, bot: FakeRobot) -> None:
+        self.bot = bot
+
+    def advance(self, dt: float) -> None:
+        self.bot.advance(dt)
+
+    def ground_truth(self) -> Pose2D:
+        return self.bot.pose
 
 
 def make_nav(detector=None, **cfg):

@@ -50,7 +50,7 @@ def _run(kind: str, start: float = 4.0, duration: float = 1.5):
     states = []
     while robot.clock.now() < start + duration + 2.0:
         states.append(nav.step())
-        robot.advance(s.config.period)
+        robot.link.advance(s.config.period)
     return s, states
 
 
@@ -77,7 +77,7 @@ def test_a_fault_slows_then_pauses_with_the_sensor_named_and_waits_for_the_opera
     paused = next(st for st in states if st.mode is Mode.PAUSED)
     assert paused.t - first.t == pytest.approx(0.5, abs=0.11)  # after 0.5 s of it
     assert named in paused.cause and paused.cmd.v == 0 and paused.cmd.w == 0
-    assert "paused: " + named in " ".join(e.text for _, e in s.navigator.core.events)
+    assert "paused: " + named in " ".join(e.text for _, e in s.navigator.events)
     after = [st for st in states if st.t >= 4.0 + 1.5 + 0.2]
     assert after and all(st.mode is Mode.PAUSED and st.cmd.v == 0 for st in after)  # never resumes by itself
     if kind != "odom-frozen":  # a frozen odometry shows only while driving
@@ -88,7 +88,7 @@ def test_a_fault_slows_then_pauses_with_the_sensor_named_and_waits_for_the_opera
     moving = []
     for _ in range(15):
         moving.append(nav.step())
-        robot.advance(s.config.period)
+        robot.link.advance(s.config.period)
     assert moving[-1].mode is Mode.AUTO and moving[-1].cmd.v > 0.1 and moving[-1].cause is None
 
 
@@ -106,11 +106,11 @@ def test_a_stop_is_never_undone_by_the_data_coming_back():
     nav.submit(Start(source="t"))
     for _ in range(25):
         nav.step()
-        robot.advance(0.1)
+        robot.link.advance(0.1)
     assert nav.submit(Stop(source="operator")).accepted
     for _ in range(30):
         st = nav.step()
-        robot.advance(0.1)
+        robot.link.advance(0.1)
     assert st.mode is Mode.IDLE and st.cmd.v == 0
 
 

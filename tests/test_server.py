@@ -242,7 +242,7 @@ session = make_session(cfg)
 warm_up(session.navigator)
 link = NavigatorLink(None, session, cfg, RunStore(Path(cfg.data)), None, asyncio.Event())
 before = set(sys.modules)
-link.run = link._new_run()
+link.run = link.new_run()
 assert session.navigator.submit(Start()).accepted
 print(sorted(set(sys.modules) - before))
 """
@@ -305,8 +305,9 @@ def test_serve_rejects_bad_arguments(tmp_path, capsys):
 def test_serve_passes_the_row_count_and_direction_to_the_navigator(tmp_path):
     """An operator who knows the field (e.g. after a last-row warning) gives its rows and first turn."""
     from server.app import ServeSettings, create_app
+    from server.navproc import NavProcConfig
 
-    app = create_app(ServeSettings(token="t", data=tmp_path / "runs", rows=10, direction="left"))
+    app = create_app(ServeSettings(token="t", navigator=NavProcConfig(data=str(tmp_path / "runs"), rows=10, direction="left")))
     cfg = app.state.supervisor.config
     assert cfg.rows == 10 and cfg.direction == "left"
 

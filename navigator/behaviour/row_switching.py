@@ -33,8 +33,8 @@ from dataclasses import dataclass, field
 from enum import Enum
 
 from navigator.core.geometry import Line2D
+from navigator.robot.body import HEXMAN
 from navigator.robot.protocols import Pose2D, VelocityCommand, wrap_angle
-from navigator.robot.robot import HEXMAN
 
 
 def hold_line_command(

@@ -77,3 +77,14 @@ def add_coverage_options(p: argparse.ArgumentParser) -> None:
 def check_rows(rows: int | None) -> None:
     if rows is not None and rows < 1:
         raise UsageError("--rows must be at least 1")
+
+
+def add_kind_options(p, kind) -> None:
+    """A robot kind's own options (``navigator.robot.kinds``)."""
+    for opt in kind.options:
+        p.add_argument(opt.flag, **opt.kwargs)
+
+
+def kind_options(kind, args: argparse.Namespace) -> dict:
+    """The values of a kind's options in parsed arguments."""
+    return {o.dest: getattr(args, o.dest) for o in kind.options if hasattr(args, o.dest)}

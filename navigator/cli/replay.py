@@ -10,26 +10,34 @@ import sys
 import time
 from pathlib import Path
 
-from navigator.cli.common import Help, UsageError, add_coverage_options, check_rows, check_threads, output_folder
+from navigator.cli.common import (
+    Help,
+    UsageError,
+    add_coverage_options,
+    add_kind_options,
+    check_rows,
+    check_threads,
+    kind_options,
+    output_folder,
+)
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
+    from navigator.robot.kinds import KindOptionError, robot_kind
+    from navigator.robot.replay.kind import profile_of
+
     check_rows(args.rows)
     check_threads(args.threads)
     out = output_folder(args.out, "--out")
-    profile = None
-    if args.robot_config is not None or Path(args.path).is_dir() and (Path(args.path) / "metadata.yaml").exists():
-        try:
-            from navigator.robot.ros2.profile import ProfileError, load_profile
-        except ImportError as exc:
-            raise UsageError(f"replaying a bag needs the ROS 2 packages ({exc.name}): run ./scripts/setup.sh") from exc
-        try:
-            profile = load_profile(args.robot_config or "hexman")
-        except ProfileError as exc:
-            raise UsageError(str(exc)) from exc
-    if args.fps is not None and not 0.5 <= args.fps <= 120:
-        raise UsageError("--fps must be between 0.5 and 120")
-    from navigator.offline.replay import ReplayError, open_recording, replay
+    kind = robot_kind("replay")
+    options = kind_options(kind, args) | {"path": args.path}
+    try:
+        kind.check(options)
+    except KindOptionError as exc:
+        raise UsageError(str(exc)) from exc
+    profile = profile_of(options)
+    from navigator.offline.replay import replay
+    from navigator.robot.replay.recordings import ReplayError, open_recording
 
     try:
         rec = open_recording(Path(args.path), profile, args.camera_topic, args.depth_topic, args.fps)
@@ -103,14 +111,9 @@ def add_parser(sub) -> None:
     )
     p.add_argument("path", help="a rosbag2 folder, a video file or a folder of images (in name order)")
     p.add_argument("--out", required=True, metavar="DIR", help="folder for replay.csv, replay.rrd and summary.json")
-    p.add_argument(
-        "--robot-config", default=None, metavar="FILE", help="robot profile: topics, camera mount, depth encoding (default: hexman)"
-    )
-    p.add_argument("--camera-topic", default=None, metavar="T", help="colour image topic in the bag (default: the profile's)")
-    p.add_argument("--depth-topic", default=None, metavar="T", help="aligned depth topic in the bag (default: the profile's)")
-    p.add_argument(
-        "--fps", type=float, default=None, help="frame rate of a folder of images, or to override a video's (default 10 / the video's)"
-    )
+    from navigator.robot.kinds import robot_kind
+
+    add_kind_options(p, robot_kind("replay"))
     add_coverage_options(p)
     p.add_argument("--threads", type=int, default=None, help="perception threads (default: 2 or the cores there are)")
     p.add_argument("--data", default="runs", help="recordings folder of the dashboard to list the replay in ('' for none)")

@@ -11,7 +11,7 @@ import threading
 from pathlib import Path
 
 from navigator.cli.common import Help, UsageError, add_field_options
-from navigator.runtime.session import CORNERS
+from navigator.robot.sim.world import CORNERS
 
 
 def _profile(name: str):
@@ -57,8 +57,7 @@ def cmd_sim_robot(args: argparse.Namespace) -> int:
     from navigator.robot.ros2.sim_node import SimRobotNode
     from navigator.robot.sim.field import load_field_config
     from navigator.robot.sim.render import default_intrinsics
-    from navigator.robot.sim.world import SimWorld
-    from navigator.runtime.session import corner_start
+    from navigator.robot.sim.world import SimWorld, corner_start
 
     world = SimWorld.create(load_field_config(args.field), seed=args.seed, intrinsics=default_intrinsics(*camera))
     world.robot.pose = corner_start(world.field, args.corner)
@@ -91,7 +90,7 @@ def cmd_record_bag(args: argparse.Namespace) -> int:
         raise UsageError(f"--out {out} exists: a bag is written into a new folder")
     from tqdm import tqdm
 
-    from navigator.offline.replay import record_sim_bag
+    from navigator.offline.record_bag import record_sim_bag
 
     steps = int(round(args.seconds * args.fps))
     with tqdm(total=steps, desc="record-bag", unit="frame", file=sys.stderr, disable=steps < 20) as bar:

@@ -13,6 +13,7 @@ from navigator.cli.common import (
     add_look_option,
     check_look,
     check_rows,
+    kind_options,
     output_folder,
 )
 
@@ -27,16 +28,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
         load_field_config(args.field)
     except FieldConfigError as exc:
         raise UsageError(str(exc)) from exc
-    check_robot_options(args)
-    if args.fault is not None:
-        if args.robot != "sim":
-            raise UsageError("--fault injects sensor faults into the simulated robot (--robot sim)")
-        from navigator.robot.sim.faults import FaultSpecError, parse_faults
-
-        try:
-            parse_faults(args.fault)
-        except FaultSpecError as exc:
-            raise UsageError(str(exc)) from exc
+    kind, options = robot_options(args)
     for name in ("port", "viser_port", "rerun_port", "rerun_grpc_port"):
         v = getattr(args, name)
         if v is not None and not (1 <= v <= 65535):
@@ -52,41 +44,42 @@ def cmd_serve(args: argparse.Namespace) -> int:
         from server.cli import serve
     except ImportError as exc:
         raise UsageError(f"the supervisor needs its packages ({exc.name}): run ./scripts/setup.sh") from exc
-    return serve(args, data, token, generated)
+    return serve(args, data, token, generated, kind, options)
 
 
-def check_robot_options(args: argparse.Namespace) -> None:
-    """``--robot ros2`` needs a valid profile and the DDS packages; the simulated robot none."""
-    if args.robot == "sim":
-        for name in ("robot_config", "dds_interface"):
-            if getattr(args, name) is not None:
-                raise UsageError(f"--{name.replace('_', '-')} is for --robot ros2")
-        return
-    if args.robot_config is None:
-        raise UsageError("--robot ros2 needs --robot-config FILE.toml (or a shipped profile: hexman, sim-ros2)")
-    if not 0 <= args.domain_id <= 232:
-        raise UsageError("--domain-id must be 0-232 (ROS_DOMAIN_ID)")
+def robot_options(args: argparse.Namespace):
+    """The robot kind asked for and its own options, checked; another kind's option is refused."""
+    from navigator.robot.kinds import KindOptionError, kind_names, robot_kind
+
+    kind = robot_kind(args.robot)
+    mine = {o.flag for o in kind.options}
+    for name in kind_names(servable=True):
+        for opt in robot_kind(name).options:
+            if opt.flag not in mine and getattr(args, opt.dest, opt.default) != opt.default:
+                raise UsageError(f"{opt.flag} is for --robot {name}")
+    options = kind_options(kind, args)
     try:
-        from navigator.robot.ros2.profile import ProfileError, load_profile
-    except ImportError as exc:
-        raise UsageError(f"the ROS 2 bridge needs its packages ({exc.name}): run ./scripts/setup.sh") from exc
-    try:
-        load_profile(args.robot_config)
-    except ProfileError as exc:
+        kind.check(options)
+    except KindOptionError as exc:
         raise UsageError(str(exc)) from exc
+    return kind, options
 
 
-def add_robot_options(p, what: str = "robot") -> None:
-    p.add_argument(
-        "--robot-config", metavar="FILE", default=None, help="ROS 2 robot profile: a TOML file or a shipped name (hexman, sim-ros2)"
-    )
-    p.add_argument("--domain-id", type=int, default=0, help="DDS domain (ROS_DOMAIN_ID, default 0)")
-    p.add_argument(
-        "--dds-interface",
-        metavar="NAME",
-        default=None,
-        help="network interface of the robot (default: loopback only; $CYCLONEDDS_URI overrides)",
-    )
+def add_robot_options(p) -> None:
+    """``--robot`` and the options of every kind ``serve`` drives, a group each."""
+    from navigator.robot.kinds import kind_names, robot_kind
+
+    names = kind_names(servable=True)
+    helps = "; ".join(f"{n}: {robot_kind(n).help}" for n in names)
+    p.add_argument("--robot", default="sim", choices=names, help=f"robot to drive ({helps})")
+    taken: set[str] = set()
+    for name in names:
+        kind = robot_kind(name)
+        group = p.add_argument_group(f"--robot {name}")
+        for opt in kind.options:
+            if opt.flag not in taken:
+                group.add_argument(opt.flag, **opt.kwargs)
+                taken.add(opt.flag)
 
 
 def add_parser(sub) -> None:
@@ -98,17 +91,7 @@ def add_parser(sub) -> None:
         "the FastAPI supervisor with the dashboard, and the viser and rerun views. For --robot ros2, --field and --seed name the "
         "simulated field behind a sim-ros2 robot (its map and figures); a robot without a ground-truth topic has no map.",
     )
-    sv.add_argument(
-        "--robot", default="sim", choices=["sim", "ros2"], help="robot to drive: the simulator in-process, or a ROS 2 robot over DDS"
-    )
     add_robot_options(sv)
-    sv.add_argument(
-        "--fault",
-        metavar="SPEC",
-        default=None,
-        help="inject sensor faults into the simulated robot: KIND@START+DURATION,... seconds after Start; kinds: no-frames, "
-        "black, saturated, wrong-size, depth-nan, depth-zero, odom-frozen (e.g. black@20+2)",
-    )
     add_field_options(sv, "field seed")
     add_look_option(sv)
     add_coverage_options(sv)

@@ -21,7 +21,8 @@ from pathlib import Path
 from navigator.core.events import OperatorWarning
 from navigator.core.messages import Behaviour, Mode, NavigatorState, Start
 from navigator.evaluate.trial import CornerRecord, evaluate_corner, json_default, new_track_log, summarise
-from navigator.runtime.session import CORNERS, corner_start, sim_session
+from navigator.robot.sim.world import CORNERS, corner_start
+from navigator.runtime.session import sim_session
 
 __all__ = ["CORNERS", "TrialError", "TrialOptions", "TrialResult", "check_fit", "corner_start", "run_corner", "run_trial"]
 

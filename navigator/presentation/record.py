@@ -17,7 +17,7 @@ import cv2
 import numpy as np
 
 from navigator.presentation.palette import MODE_COLOURS, STATE_COLOURS, state_label
-from navigator.robot.robot import HEXMAN, RobotBody
+from navigator.robot.body import HEXMAN, RobotBody
 
 log = logging.getLogger(__name__)
 

@@ -2,7 +2,7 @@
 
 capture -> detect -> behaviour -> velocity command -> drive, then the state is published.
 The same code runs in lock-step with a simulated clock (trials and tests, as fast as the CPU
-allows: ``step`` then ``robot.advance``) and paced in real time (``run``). Who sends the
+allows: ``step`` then ``robot.link.advance``) and paced in real time (``run``). Who sends the
 commands (a test, the trial, the supervisor) and which robot is behind the protocols are
 not its business.
 
@@ -153,8 +153,8 @@ class Navigator:
         now = r.clock.now()
         dt = cfg.period if self._last_step_t is None else max(1e-6, now - self._last_step_t)
         self._last_step_t = now
-        if r.health is not None and self.mode in (Mode.AUTO, Mode.PAUSED, Mode.MANUAL):
-            cause = r.health()
+        if self.mode in (Mode.AUTO, Mode.PAUSED, Mode.MANUAL):
+            cause = r.link.health()
             if cause is not None:
                 t = self.modes.fault(cause)
                 if t.end:
@@ -224,8 +224,7 @@ class Navigator:
                 cmd = VelocityCommand.stop()
         elif self.mode is Mode.MANUAL:
             cmd = self.modes.teleop_command(now, cfg.teleop_timeout)
-        if r.engage is not None:
-            r.engage(self.mode in (Mode.AUTO, Mode.PAUSED, Mode.MANUAL))
+        r.link.engage(self.mode in (Mode.AUTO, Mode.PAUSED, Mode.MANUAL))
         r.drive.send(cmd)
         self._last_cmd = cmd
         if not auto:
@@ -252,9 +251,10 @@ class Navigator:
         else:
             behaviour = Behaviour.IDLE
         r = self.robot
-        gt = r.ground_truth() if r.ground_truth else None
-        sensors = [SensorMsg(**s) for s in r.sensors()] if r.sensors is not None else None
-        latency = r.latency() if r.latency is not None else None
+        gt = r.link.ground_truth()
+        inputs = r.link.sensors()
+        sensors = [SensorMsg(**s) for s in inputs] if inputs is not None else None
+        latency = r.link.latency_ms()
         plan = a.planned_path(pose) if a is not None and self.mode in (Mode.AUTO, Mode.PAUSED) else []
         return NavigatorState(
             t=now,
@@ -286,12 +286,12 @@ class Navigator:
     # -- loops ---------------------------------------------------------------------------------
     def run_lockstep(self, max_time: float, until: Callable[[NavigatorState], bool] | None = None) -> NavigatorState:
         """Step and advance the simulated world until ``until`` holds or max_time of robot time."""
-        if self.robot.advance is None:
-            raise RuntimeError("lock-step needs a simulated robot (one with advance)")
+        if not self.robot.link.simulated:
+            raise RuntimeError("lock-step needs a simulated robot (one whose world advances with the steps)")
         t_end = self.robot.clock.now() + max_time
         state = self.step()
         while self.robot.clock.now() < t_end and not (until and until(state)):
-            self.robot.advance(self.config.period)
+            self.robot.link.advance(self.config.period)
             state = self.step()
         return state
 
@@ -319,10 +319,11 @@ class Navigator:
             if after_step is not None:
                 after_step(state)
             n += 1
-            if self.robot.advance is not None:
-                self.robot.advance(period)
-            if realtime and self.robot.wait_frame is not None:
-                await asyncio.to_thread(self.robot.wait_frame, 1.5 * period)  # a robot on the wire: step on each new frame
+            link = self.robot.link
+            if link.simulated:
+                link.advance(period)
+            if realtime and link.frame_paced:
+                await asyncio.to_thread(link.wait_frame, 1.5 * period)  # a robot on the wire: step on each new frame
             elif realtime:
                 next_t += period
                 await asyncio.sleep(max(0.0, next_t - time.monotonic()))

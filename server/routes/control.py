@@ -7,6 +7,7 @@ from fastapi.responses import JSONResponse
 from pydantic import ConfigDict, Field
 
 from navigator.core.messages import EStop, EStopReset, Motion, Pause, Release, Resume, Start, Stop, Takeover, Teleop
+from navigator.robot.robot import MAX_ANGULAR, MAX_LINEAR
 from server import deps
 from server.schemas import COMMAND_RESPONSES
 from server.supervisor import Supervisor
@@ -22,7 +23,7 @@ SIMPLE = {
 }
 
 
-TELEOP_V, TELEOP_W = deps.ServeSettings.max_linear, deps.ServeSettings.max_angular  # the supervisor's teleop limits
+TELEOP_V, TELEOP_W = MAX_LINEAR, MAX_ANGULAR  # the supervisor's teleop limits (the navigator clamps to its robot's)
 
 
 class TeleopBody(Motion):

@@ -8,7 +8,8 @@ from fastapi import APIRouter, HTTPException, Request
 
 from navigator.evaluate.metrics import ROW_DONE
 from navigator.presentation.palette import field_map, palette
-from navigator.robot.robot import HEXMAN
+from navigator.robot.body import HEXMAN
+from navigator.robot.robot import MAX_ANGULAR, MAX_LINEAR
 from navigator.runtime.navigator import NavigatorConfig
 from server import deps
 from server.schemas import ErrorDetail
@@ -24,20 +25,21 @@ async def get_config(
     views: deps.ViewsDep,
 ) -> dict:
     host = request.url.hostname or settings.host
+    nav = settings.navigator
     rerun_url = None
-    if views.rerun_web_port and settings.rerun_grpc_port:
-        grpc = f"rerun+http://{host}:{settings.rerun_grpc_port}/proxy"
+    if views.rerun_web_port and nav.rerun_grpc_port:
+        grpc = f"rerun+http://{host}:{nav.rerun_grpc_port}/proxy"
         rerun_url = f"http://{host}:{views.rerun_web_port}/?url={grpc}"
     hello = sup.snap.hello or {}
     robot = hello.get("robot") or {"length": HEXMAN.length, "width": HEXMAN.width}
     return {
-        "field": settings.field if hello.get("field", True) is not None else None,
-        "robot_kind": settings.robot,
-        "seed": settings.seed,
-        "look": settings.look if settings.robot == "sim" else None,  # the simulated camera's look
-        "fps": settings.fps,
-        "max_linear": settings.max_linear,
-        "max_angular": settings.max_angular,
+        "field": nav.field if hello.get("field", True) is not None else None,
+        "robot_kind": nav.robot,
+        "seed": nav.seed,
+        "look": nav.look if nav.robot_kind().simulated_camera else None,  # the simulated camera's look
+        "fps": nav.fps,
+        "max_linear": MAX_LINEAR,  # the teleop limits (the navigator clamps to its robot's own)
+        "max_angular": MAX_ANGULAR,
         "viser_url": f"http://{host}:{views.scene.port}" if views.scene is not None else None,
         "rerun_url": rerun_url,
         "rerun_viewer_url": f"http://{host}:{views.rerun_web_port}/" if views.rerun_web_port else None,  # for a past run's .rrd

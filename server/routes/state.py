@@ -75,7 +75,7 @@ def state_json(sup: Supervisor, settings: deps.ServeSettings) -> dict:
                 ),
                 "odometry": bool(alive and s is not None and (sensors is None or sensors.get("odom")) and not fault.startswith("odometry")),
                 "heartbeat": bool(alive and age is not None and age < settings.heartbeat_timeout),
-                "frame_rate": bool(alive and snap.fps >= 0.8 * settings.fps),
+                "frame_rate": bool(alive and snap.fps >= 0.8 * settings.navigator.fps),
             },
             "last_run": snap.last_run,
             "seq": snap.seq,

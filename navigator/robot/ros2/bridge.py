@@ -15,10 +15,11 @@ import numpy as np
 
 from navigator.core.clock import WallClock
 from navigator.core.geometry import CameraIntrinsics, CameraMount
+from navigator.robot.link import NullLink
 from navigator.robot.protocols import CameraFrame, OdometryReading, Pose2D, VelocityCommand
 from navigator.robot.robot import Robot
 from navigator.robot.ros2 import convert, dds, msgs
-from navigator.robot.ros2.profile import RobotProfile
+from navigator.robot.ros2.profile import Ros2Profile
 
 # what a RealSense D435i's colour camera sees, for a robot with neither CameraInfo nor [intrinsics]
 DEFAULT_HFOV_DEG, DEFAULT_VFOV_DEG = 69.0, 42.0
@@ -30,12 +31,12 @@ class StaleFrameError(RuntimeError):
     """No colour frame fresh enough to steer on."""
 
 
-class Ros2Link:
+class Ros2Participant:
     """One DDS participant with a reader per input topic of a profile and the command writer."""
 
     INPUTS = ("color", "depth", "camera_info", "odom", "imu", "ground_truth")
 
-    def __init__(self, profile: RobotProfile, domain_id: int = 0, interface: str | None = None) -> None:
+    def __init__(self, profile: Ros2Profile, domain_id: int = 0, interface: str | None = None) -> None:
         self.profile = profile
         self.dp = dds.participant(domain_id, interface)
         self.started = time.monotonic()
@@ -102,7 +103,7 @@ class Ros2Link:
 
 
 class RosCamera:
-    def __init__(self, link: Ros2Link) -> None:
+    def __init__(self, link: Ros2Participant) -> None:
         self.link = link
         self.profile = link.profile
         self._seen = 0  # colour samples already stepped on
@@ -164,7 +165,7 @@ class RosCamera:
 
 
 class RosOdometry:
-    def __init__(self, link: Ros2Link) -> None:
+    def __init__(self, link: Ros2Participant) -> None:
         self.link = link
 
     def read(self) -> OdometryReading:
@@ -183,7 +184,7 @@ class RosDrive:
     """Velocity commands on the profile's topic: clamped to its speed limits and ramped to its
     acceleration limits, sent at once and then repeated at the command rate while engaged."""
 
-    def __init__(self, link: Ros2Link, camera: RosCamera | None = None) -> None:
+    def __init__(self, link: Ros2Participant, camera: RosCamera | None = None) -> None:
         self.link = link
         self.profile = link.profile
         self.camera = camera
@@ -268,7 +269,7 @@ class RosDrive:
             self.last_latency_ms = ms
 
 
-def command_message(profile: RobotProfile, cmd: VelocityCommand):
+def command_message(profile: Ros2Profile, cmd: VelocityCommand):
     twist = msgs.Twist(linear=msgs.Vector3(x=cmd.linear), angular=msgs.Vector3(z=cmd.angular))
     if not profile.command_stamped:
         return twist
@@ -276,31 +277,56 @@ def command_message(profile: RobotProfile, cmd: VelocityCommand):
     return msgs.TwistStamped(header=msgs.Header(stamp=msgs.Time(sec, ns), frame_id=profile.command_frame_id), twist=twist)
 
 
-def write_command(writer: dds.Writer, profile: RobotProfile, cmd: VelocityCommand) -> None:
+def write_command(writer: dds.Writer, profile: Ros2Profile, cmd: VelocityCommand) -> None:
     writer.write(command_message(profile, cmd))
 
 
-def ros2_robot(profile: RobotProfile, domain_id: int = 0, interface: str | None = None) -> tuple[Robot, Ros2Link]:
-    """The ROS 2 twin of a robot for ``profile``, with the link behind it (to close, to watch)."""
-    link = Ros2Link(profile, domain_id, interface)
-    camera = RosCamera(link)
-    drive = RosDrive(link, camera)
+class Ros2RobotLink(NullLink):
+    """The ``Link`` of a ROS 2 robot: the loop steps on each colour frame, the camera and
+    odometry must not fall silent, the drive publishes while engaged, and each command's
+    latency from its frame's stamp is measured."""
+
+    frame_paced = True
+
+    def __init__(self, participant: Ros2Participant, camera: RosCamera, drive: RosDrive) -> None:
+        self.participant, self.camera, self.drive = participant, camera, drive
+        self._truth = "ground_truth" in participant.readers
+
+    def ground_truth(self) -> Pose2D | None:
+        return self.participant.ground_truth() if self._truth else None
+
+    def wait_frame(self, timeout: float) -> bool:
+        return self.camera.wait_frame(timeout)
+
+    def health(self) -> str | None:
+        return self.participant.silent()
+
+    def sensors(self) -> list[dict] | None:
+        return self.participant.sensors()
+
+    def engage(self, on: bool) -> None:
+        self.drive.engage(on)
+
+    def latency_ms(self) -> float | None:
+        return self.drive.last_latency_ms
+
+
+def ros2_robot(profile: Ros2Profile, domain_id: int = 0, interface: str | None = None) -> tuple[Robot, Ros2Participant]:
+    """The ROS 2 twin of a robot for ``profile``, with the participant behind it (to close, to watch)."""
+    participant = Ros2Participant(profile, domain_id, interface)
+    camera = RosCamera(participant)
+    drive = RosDrive(participant, camera)
     lim, body = profile.limits, profile.body
     robot = Robot(
         camera=camera,
-        odometry=RosOdometry(link),
+        odometry=RosOdometry(participant),
         drive=drive,
         clock=WallClock(),
         max_linear=lim.max_linear,
         max_angular=lim.max_angular,
         length=body.length,
         width=body.width,
-        ground_truth=link.ground_truth if "ground_truth" in link.readers else None,
+        link=Ros2RobotLink(participant, camera, drive),
         name="ros2",
-        wait_frame=camera.wait_frame,
-        health=link.silent,
-        sensors=link.sensors,
-        engage=drive.engage,
-        latency=lambda: drive.last_latency_ms,
     )
-    return robot, link
+    return robot, participant

@@ -13,7 +13,7 @@ import numpy as np
 
 from navigator.robot.protocols import VelocityCommand
 from navigator.robot.ros2 import convert, dds, msgs
-from navigator.robot.ros2.profile import RobotProfile
+from navigator.robot.ros2.profile import Ros2Profile
 
 ODOM_HZ = 50.0
 
@@ -75,7 +75,7 @@ class SimRobotNode:
     """A ``SimWorld`` on DDS. ``run`` steps it in real time until ``stop`` is set."""
 
     def __init__(
-        self, world, profile: RobotProfile, domain_id: int = 0, fps: float = 10.0, watchdog_s: float = 0.5, interface: str | None = None
+        self, world, profile: Ros2Profile, domain_id: int = 0, fps: float = 10.0, watchdog_s: float = 0.5, interface: str | None = None
     ) -> None:
         self.world, self.profile, self.fps, self.watchdog_s = world, profile, fps, watchdog_s
         self.dp = dds.participant(domain_id, interface)

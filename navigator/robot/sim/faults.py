@@ -14,6 +14,7 @@ from dataclasses import dataclass, replace
 import cv2
 import numpy as np
 
+from navigator.robot.link import Link
 from navigator.robot.protocols import CameraFrame, OdometryReading
 
 FAULT_KINDS = ("no-frames", "black", "saturated", "wrong-size", "depth-nan", "depth-zero", "odom-frozen")
@@ -75,6 +76,36 @@ class FaultClock:
         return None if self.t0 is None else self.clock.now() - self.t0
 
 
+class FaultLink:
+    """The robot's link, also telling the fault clock when the drive is engaged."""
+
+    def __init__(self, inner: Link, when: FaultClock) -> None:
+        self.inner, self.when = inner, when
+        self.simulated, self.frame_paced = inner.simulated, inner.frame_paced
+
+    def engage(self, on: bool) -> None:
+        self.when.engage(on)
+        self.inner.engage(on)
+
+    def advance(self, dt: float) -> None:
+        self.inner.advance(dt)
+
+    def ground_truth(self):
+        return self.inner.ground_truth()
+
+    def wait_frame(self, timeout: float) -> bool:
+        return self.inner.wait_frame(timeout)
+
+    def health(self) -> str | None:
+        return self.inner.health()
+
+    def sensors(self) -> list[dict] | None:
+        return self.inner.sensors()
+
+    def latency_ms(self) -> float | None:
+        return self.inner.latency_ms()
+
+
 class FaultyCamera:
     def __init__(self, inner, faults: list[Fault], when: FaultClock) -> None:
         self.inner, self.faults, self.when = inner, faults, when
@@ -130,5 +161,5 @@ def with_faults(robot, faults: list[Fault]):
     when = FaultClock(robot.clock)
     robot.camera = FaultyCamera(robot.camera, faults, when)
     robot.odometry = FaultyOdometry(robot.odometry, faults, when)
-    robot.engage = when.engage
+    robot.link = FaultLink(robot.link, when)
     return robot

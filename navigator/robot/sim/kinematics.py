@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from navigator.robot.body import HEXMAN
 from navigator.robot.protocols import Pose2D, VelocityCommand, wrap_angle
-from navigator.robot.robot import HEXMAN
 
 
 @dataclass(frozen=True)

@@ -3,13 +3,16 @@ the camera / odometry / drive twins that perception and behaviours talk to."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from navigator.core.clock import SimClock
 from navigator.core.geometry import CameraIntrinsics, CameraMount
+from navigator.robot.link import NullLink
 from navigator.robot.protocols import CameraFrame, OdometryReading, Pose2D, VelocityCommand
+from navigator.robot.robot import Robot
 from navigator.robot.sim.field import Field, FieldConfig, generate_field
 from navigator.robot.sim.kinematics import RobotConfig, SkidSteerRobot, SlipConfig
 from navigator.robot.sim.render import FieldRenderer, RenderedFrame, default_intrinsics
@@ -85,6 +88,20 @@ class SimWorld:
         return self.renderer.ground_truth(self.robot.pose)
 
 
+CORNERS = ("S1", "S2", "S3", "S4")
+
+
+def corner_start(f, corner: str) -> Pose2D:
+    """The robot's start at a corner (S1: first row, start end; S2: last row, start end; S3:
+    last row, far end; S4: first row, far end), facing into the row, 0.3 m before it."""
+    c = f.config
+    last = f.rows - 1
+    row, at_start = {"S1": (0, True), "S2": (last, True), "S3": (last, False), "S4": (0, False)}[corner]
+    x = -0.3 if at_start else c.row_length + 0.3
+    xr = 0.0 if at_start else c.row_length
+    return Pose2D(x, float(f.row_y(row, xr)), 0.0 if at_start else math.pi)
+
+
 def start_pose(f: Field, row: int = 0, x: float = -0.3, heading: float = 0.0, lateral: float = 0.0) -> Pose2D:
     """A pose on row ``row``'s centre line at ``x`` (default: just before the row starts)."""
     return Pose2D(x, float(f.row_y(row, max(0.0, x))) + lateral, heading)
@@ -126,3 +143,36 @@ class SimDrive:
 
     def stop(self) -> None:
         self.world.robot.set_command(VelocityCommand.stop())
+
+
+class SimLink(NullLink):
+    """The simulated robot's link: its world advances with the navigator's steps and knows the
+    true pose; nothing is on a wire."""
+
+    simulated = True
+
+    def __init__(self, world: SimWorld) -> None:
+        self.world = world
+
+    def advance(self, dt: float) -> None:
+        self.world.step(dt)
+
+    def ground_truth(self) -> Pose2D | None:
+        return self.world.robot.pose
+
+
+def sim_robot(world: SimWorld) -> Robot:
+    """The simulated twin of a robot in a ``SimWorld``."""
+    c = world.robot.config
+    return Robot(
+        camera=SimCamera(world),
+        odometry=SimOdometry(world),
+        drive=SimDrive(world),
+        clock=world.clock,
+        max_linear=c.max_linear,
+        max_angular=c.max_angular,
+        length=c.length,
+        width=c.width,
+        link=SimLink(world),
+        name="sim",
+    )

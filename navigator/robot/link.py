@@ -1,0 +1,75 @@
+"""What a robot is beyond its camera, odometry and drive: how the navigator's loop meets it.
+
+A simulated robot's world advances with the navigator's steps and knows the true pose; a
+robot on the wire paces the loop by its camera frames, reports each input's health and rate,
+wants to know when its drive is in use, and measures the latency of its commands. ``Link`` is
+that one protocol; ``NullLink`` is a robot with none of it, which the simulator's ``SimLink``
+extends with its world."""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+from navigator.robot.protocols import Pose2D
+
+
+@runtime_checkable
+class Link(Protocol):
+    simulated: bool  # the world advances with the navigator's steps (lock-step runs are possible)
+    frame_paced: bool  # in real time the loop steps on each new camera frame, not on its own clock
+
+    def advance(self, dt: float) -> None:
+        """Step the robot's world ``dt`` seconds (a simulated robot; no-op elsewhere)."""
+        ...
+
+    def ground_truth(self) -> Pose2D | None:
+        """The true pose, where the robot knows it (a simulator), else None."""
+        ...
+
+    def wait_frame(self, timeout: float) -> bool:
+        """Block until a new camera frame (or the timeout); True when one came."""
+        ...
+
+    def health(self) -> str | None:
+        """Why the robot cannot be driven now (a silent sensor), else None."""
+        ...
+
+    def sensors(self) -> list[dict] | None:
+        """Each input's rate and age, for the operator (None: nothing to show)."""
+        ...
+
+    def engage(self, on: bool) -> None:
+        """The drive is in use (auto, paused, manual): keep it fed; else it may fall silent."""
+        ...
+
+    def latency_ms(self) -> float | None:
+        """Milliseconds from the stamp of the frame steered on to its command on the wire."""
+        ...
+
+
+class NullLink:
+    """A robot with nothing beyond the protocols."""
+
+    simulated = False
+    frame_paced = False
+
+    def advance(self, dt: float) -> None:
+        return None
+
+    def ground_truth(self) -> Pose2D | None:
+        return None
+
+    def wait_frame(self, timeout: float) -> bool:
+        return False
+
+    def health(self) -> str | None:
+        return None
+
+    def sensors(self) -> list[dict] | None:
+        return None
+
+    def engage(self, on: bool) -> None:
+        return None
+
+    def latency_ms(self) -> float | None:
+        return None
