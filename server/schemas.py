@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from pydantic import BaseModel
 
+from navigator.core.messages import NavigatorState
+
 
 class ErrorDetail(BaseModel):
     detail: str
@@ -36,3 +38,29 @@ COMMAND_RESPONSES: dict = {
     413: {"model": ErrorDetail, "description": "request body over 64 KiB"},
     422: {"model": ValidationErrorBody, "description": "an invalid body or header"},
 }
+
+
+class Lamps(BaseModel):
+    """The header's lamps: is each part of the loop working now."""
+
+    camera: bool  # frames arrive and are steered on
+    odometry: bool
+    heartbeat: bool  # the navigator process answers
+    frame_rate: bool  # at 80 % of the camera rate at least
+
+
+class ServerState(NavigatorState):
+    """What ``/api/state`` and ``/ws/state`` serve: the navigator's state, plus what the
+    supervisor knows of the process behind it."""
+
+    navigator_pid: int | None = None
+    navigator_alive: bool = False
+    fps: float = 0.0  # states a second from the navigator
+    recording: str | None = None  # the id of the run under way
+    latency_s: float | None = None  # navigator to supervisor, this state
+    heartbeat_age_s: float | None = None
+    sent: float = 0.0  # the navigator's wall time when it sent the state
+    lamps: Lamps
+    last_run: dict | None = None  # the last run's summary (its lists in run.json)
+    seq: int = 0  # states received so far
+    server_time: float | None = None  # the supervisor's wall time now (the page shows the state's age)

@@ -50,10 +50,11 @@ def test_page_loads_with_camera_and_map(page, srv):
     assert page.locator("#warning").is_hidden()
     page.wait_for_function("window.rownav && window.rownav.state.last && window.rownav.state.last.cmd", timeout=15000)
     shown = page.evaluate(
-        "(() => { rownav.update({...rownav.state.last, warning: 'warning: a row 0.61 m to the right was in view'});"
-        " const w = document.getElementById('warning'); return [w.hidden, w.textContent]; })()"
+        "(() => { rownav.update({...rownav.state.last, warning: 'warning: a row 0.61 m to the right was in view',"
+        " notice: {severity: 'warning', message: 'a row 0.61 m to the right was in view', t: 3.0}});"
+        " const w = document.getElementById('warning'); return [w.hidden, w.textContent, w.dataset.severity]; })()"
     )
-    assert shown == [False, "⚠ a row 0.61 m to the right was in view"]
+    assert shown == [False, "⚠ a row 0.61 m to the right was in view", "warning"]
     # the field map drew the rows
     page.wait_for_function("document.getElementById('map').getContext('2d').getImageData(0,0,560,360).data.some(v => v > 0)")
     assert srv.token not in page.content()

@@ -200,7 +200,7 @@ def test_a_row_end_seen_short_of_the_headland_is_driven_on_to_it():
         assert (headland - seen > tol) == noted
         assert len(short) == (1 if noted else 0), events
         if noted:
-            assert short[0].startswith(f"warning: row end seen {headland - seen:.2f} m short")
+            assert short[0].startswith(f"row end seen {headland - seen:.2f} m short")
 
 
 def test_the_turns_clear_the_headland_line_where_this_row_ends_short_of_it():

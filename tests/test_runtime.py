@@ -19,6 +19,7 @@ from navigator.core.messages import (
     Pause,
     Release,
     Resume,
+    Severity,
     Start,
     Stop,
     Takeover,
@@ -260,16 +261,18 @@ def test_a_warning_stays_in_the_state_until_the_next_start():
     nav.submit(Start())
     steps(nav, bot, 3)
     assert steps(nav, bot, 1).warning is None
-    nav.note(OperatorWarning("warning: a row 0.61 m to the right was in view"))
+    nav.note(OperatorWarning.of("a row 0.61 m to the right was in view"))
     nav.note("EOR at 2.8 m: last row")
     s = steps(nav, bot, 2)
     assert s.warning == "warning: a row 0.61 m to the right was in view" and s.event != s.warning
+    assert s.notice.severity is Severity.WARNING and s.notice.message == "a row 0.61 m to the right was in view"
     nav.note("warning: text that only reads like a warning")  # the type decides, not the text
     assert steps(nav, bot, 1).warning == "warning: a row 0.61 m to the right was in view"
     nav.submit(Stop())
     steps(nav, bot, 1)
     nav.submit(Start())
-    assert steps(nav, bot, 1).warning is None
+    s = steps(nav, bot, 1)
+    assert s.warning is None and s.notice is None
 
 
 def test_state_round_trips_through_json():

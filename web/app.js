@@ -200,14 +200,16 @@ function update(s) {
   $("row-index").textContent = `${(s.row_index || 0) + 1}`;
   $("direction").textContent = s.direction ? `${s.direction}${s.direction_source ? " (" + s.direction_source + ")" : ""}` : "–";
   $("event").textContent = s.event || "";
-  const warn = (s.warning || "").replace(/^warning:\s*/, "");
+  const notice = s.notice;  // typed: its severity and message, never parsed from the text
+  const warn = notice ? notice.message : "";
   $("warning").hidden = !warn; $("warning").textContent = warn ? `⚠ ${warn}` : ""; $("warning").title = warn;
+  $("warning").dataset.severity = notice ? notice.severity : "";
   for (const [k, on] of Object.entries(s.lamps || {})) { const el = $(`lamp-${k}`); if (el) el.classList.toggle("on", !!on); }
   $("fps").textContent = fmt(s.fps, 1);
   sensorLamps(s);
-  const fault = s.sensor_fault || "";
-  $("lamp-camera").title = fault.startsWith("camera") || fault.startsWith("depth") ? fault : "camera";
-  $("lamp-odometry").title = fault.startsWith("odometry") ? fault : "odometry";
+  const sensor = s.fault_sensor;  // which sensor the fault is of (typed, not read from the text)
+  $("lamp-camera").title = sensor === "camera" || sensor === "depth" ? s.sensor_fault : "camera";
+  $("lamp-odometry").title = sensor === "odometry" ? s.sensor_fault : "odometry";
   $("robot-kind").textContent = s.robot || "sim";
   $("cmd-latency-wrap").hidden = s.latency_ms == null;
   $("cmd-latency").textContent = fmt(s.latency_ms, 0);

@@ -332,7 +332,7 @@ class FieldNavigator:
         if out.event:
             events.append(Event(out.event))
         if out.warning:
-            events.append(OperatorWarning(out.warning))
+            events.append(OperatorWarning.of(out.warning))
         if result.entered_g:
             self.follower.reset()
         if result.ended is None:

@@ -147,7 +147,7 @@ class SwitchOutput:
     state: RowSwitchState
     event: str | None = None
     failure: str | None = None
-    warning: str | None = None  # for the operator to look at (the camera missed the row's last plants)
+    warning: str | None = None  # for the operator to look at, in words (the camera missed the row's last plants)
 
 
 class RowSwitcher:
@@ -310,7 +310,7 @@ class RowSwitcher:
             self._short_end_noted = True
             out = self._step_state(inp)
             short = self.plan.headland_end - self.eor_seen  # type: ignore[operator]
-            note = f"warning: row end seen {short:.2f} m short of where the rows ended on this headland (last plants unseen?)"
+            note = f"row end seen {short:.2f} m short of where the rows ended on this headland (last plants unseen?)"
             return SwitchOutput(out.cmd, out.state, out.event, out.failure, f"{note}: on to {c.headland_tolerance:.2f} m of it")
         return self._step_state(inp)
 

@@ -139,8 +139,8 @@ def last_row_evidence(row_index: int, side: str, vote: TurnVote, beside: RowsBes
     if masses is not None and masses[1] > 0 and masses[0] >= warn_share * masses[1]:
         spacing = beside.spacing
         out.append(
-            OperatorWarning(
-                f"warning: a row {spacing:.2f} m to the {side} was in view over part of this row ({masses[0] / masses[1]:.0%} as much as "
+            OperatorWarning.of(
+                f"a row {spacing:.2f} m to the {side} was in view over part of this row ({masses[0] / masses[1]:.0%} as much as "
                 f"the row on the {opposite(side)}): if it is a row with gaps, give the number of rows to cover it (--rows)"
             )
         )

@@ -21,7 +21,15 @@ class Event:
 
 @dataclass(frozen=True)
 class OperatorWarning(Event):
-    """Something the operator should act on (kept on screen until the next run)."""
+    """Something the operator should act on (kept on screen until the next run): ``message``
+    says what, ``text`` is it as the event log shows it (``warning: ...``)."""
+
+    message: str = ""
+    severity: str = "warning"  # navigator.core.messages.Severity
+
+    @classmethod
+    def of(cls, message: str, severity: str = "warning") -> OperatorWarning:
+        return cls(f"{severity}: {message}", message, severity)
 
 
 @dataclass(frozen=True)

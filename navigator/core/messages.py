@@ -35,6 +35,22 @@ class Behaviour(str, Enum):
     FAILED = "failed"
 
 
+class Sensor(str, Enum):
+    """A robot's input that the navigator checks before it steers on it."""
+
+    CAMERA = "camera"
+    DEPTH = "depth"
+    ODOMETRY = "odometry"
+
+
+class Severity(str, Enum):
+    """How much an operator's notice asks of them: recorded only, look and listen, or take over."""
+
+    NOTICE = "notice"
+    WARNING = "warning"
+    TAKEOVER_REQUEST = "takeover_request"
+
+
 class _Cmd(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
     source: str = "operator"  # who sent it (shown in events; the navigator does not care)
@@ -163,6 +179,14 @@ class SensorMsg(_State):
     ok: bool  # within its timeout (or not needed)
 
 
+class OperatorNotice(_State):
+    """The run's latest word to the operator: how severe, and what, in words."""
+
+    severity: Severity
+    message: str
+    t: float  # robot time it was raised
+
+
 class NavigatorState(_State):
     """One step of the navigator, everything an operator's screen shows."""
 
@@ -190,3 +214,5 @@ class NavigatorState(_State):
     sensors: list[SensorMsg] | None = None  # a robot on the wire: each topic's rate and age
     latency_ms: float | None = None  # camera stamp to published command, this step (a robot on the wire)
     sensor_fault: str | None = None  # a sensor not steered on now ("camera: black frames"); lasting 0.5 s, it pauses the run
+    fault_sensor: Sensor | None = None  # which sensor that is
+    notice: OperatorNotice | None = None  # the warning above, typed: its severity and message

@@ -30,7 +30,9 @@ from navigator.core.messages import (
     CommandResult,
     Mode,
     NavigatorState,
+    OperatorNotice,
     SensorMsg,
+    Severity,
     TimingsMsg,
 )
 from navigator.robot.protocols import CameraFrame, VelocityCommand
@@ -38,7 +40,7 @@ from navigator.robot.robot import Robot
 from navigator.runtime.estimation import HeadingFilterConfig, PoseEstimator
 from navigator.runtime.modes import ModeMachine
 from navigator.runtime.reporting import in_frame_of, perception_msg, pose_msg
-from navigator.runtime.sensor_guard import SensorWatch, depth_problem, frame_problem, slowed
+from navigator.runtime.sensor_guard import SensorProblem, SensorWatch, camera_problem, depth_problem, frame_problem, slowed
 
 
 @dataclass(frozen=True)
@@ -70,6 +72,7 @@ class Navigator:
         self.estimator = PoseEstimator(config.heading)
         self.events: deque[tuple[float, Event]] = deque(maxlen=config.events_kept)
         self.warning: str | None = None
+        self.notice: OperatorNotice | None = None
         self.rows_done = 0
         self.state: NavigatorState | None = None
         self._subscribers: list[Callable[[NavigatorState], None]] = []
@@ -97,8 +100,9 @@ class Navigator:
         """Log an event of the run (text: for people only)."""
         event = Event(event) if isinstance(event, str) else event
         self.events.append((self.robot.clock.now(), event))
-        if isinstance(event, OperatorWarning):
-            self.warning = event.text  # kept on screen, where the next event would replace it
+        if isinstance(event, OperatorWarning):  # kept on screen, where the next event would replace it
+            self.warning = event.text
+            self.notice = OperatorNotice(severity=Severity(event.severity), message=event.message or event.text, t=self.robot.clock.now())
 
     @property
     def last_event(self) -> str:
@@ -133,7 +137,7 @@ class Navigator:
         return CommandResult(accepted=t.accepted, mode=self.mode, message=t.message)
 
     def _begin_automation(self) -> None:
-        self.warning = None
+        self.warning, self.notice = None, None
         cam = self.robot.camera
         sim = self._similarity_factory() if self._similarity_factory else None
         fcfg = self.config.navigation
@@ -166,14 +170,14 @@ class Navigator:
         auto = self.mode is Mode.AUTO and self.automation is not None
         want_frame = (auto and self._needs_frame) or cfg.always_capture
         frame = det = None
-        problem: str | None = None  # a sensor this step cannot be steered on
+        problem: SensorProblem | None = None  # a sensor this step cannot be steered on
         t_cap = t_det = t_beh = 0.0
         if want_frame:
             t0 = time.perf_counter()
             try:
                 frame = r.camera.capture()
             except Exception as exc:  # a bad frame is not a crash: the behaviour sees no frame
-                problem = "camera: no frames"
+                problem = camera_problem("no frames")
                 if self.sensor_watch.problem != problem:
                     self.note(f"camera error: {exc}")
                 frame = None
@@ -281,6 +285,8 @@ class Navigator:
             sensors=sensors,
             latency_ms=latency,
             sensor_fault=self.sensor_watch.problem,
+            fault_sensor=self.sensor_watch.problem.sensor if self.sensor_watch.problem is not None else None,
+            notice=self.notice,
         )
 
     # -- loops ---------------------------------------------------------------------------------

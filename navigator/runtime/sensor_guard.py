@@ -10,35 +10,56 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from navigator.core.messages import Sensor
 from navigator.robot.protocols import CameraFrame, OdometryReading, VelocityCommand
 
 
-def frame_problem(frame: CameraFrame) -> str | None:
+class SensorProblem(str):
+    """What is wrong with a sensor, as people read it ("camera: black frames"), and which sensor
+    it is: the lamps and the pause name the sensor by this, never by the text."""
+
+    sensor: Sensor
+
+    def __new__(cls, text: str, sensor: Sensor) -> SensorProblem:
+        obj = super().__new__(cls, text)
+        obj.sensor = sensor
+        return obj
+
+    @classmethod
+    def of(cls, sensor: Sensor, what: str) -> SensorProblem:
+        return cls(f"{sensor.value}: {what}", sensor)
+
+
+def camera_problem(what: str) -> SensorProblem:
+    return SensorProblem.of(Sensor.CAMERA, what)
+
+
+def frame_problem(frame: CameraFrame) -> SensorProblem | None:
     """Why a colour frame is not a picture of the field, or None."""
     rgb, k = frame.rgb, frame.intrinsics
     if rgb.ndim != 3 or rgb.shape[2] != 3:
-        return "camera: not a colour image"
+        return camera_problem("not a colour image")
     h, w = rgb.shape[:2]
     if (w, h) != (k.width, k.height):
-        return f"camera: frames of the wrong size ({w}x{h}, the camera's is {k.width}x{k.height})"
+        return camera_problem(f"frames of the wrong size ({w}x{h}, the camera's is {k.width}x{k.height})")
     sample = rgb[::8, ::8].astype(np.float32)
     mean, spread = float(sample.mean()), float(sample.std())
     if mean < 10 and spread < 6:
-        return "camera: black frames"
+        return camera_problem("black frames")
     if mean > 245 and spread < 6:
-        return "camera: saturated frames"
+        return camera_problem("saturated frames")
     if spread < 2:
-        return "camera: flat frames (no picture)"
+        return camera_problem("flat frames (no picture)")
     return None
 
 
-def depth_problem(frame: CameraFrame) -> str | None:
+def depth_problem(frame: CameraFrame) -> SensorProblem | None:
     d = frame.depth
     if d is None:
         return None
     sample = d[::8, ::8]
     if float(np.mean(np.isfinite(sample) & (sample > 0))) < 0.01:
-        return "depth: no returns (all NaN or zero)"
+        return SensorProblem.of(Sensor.DEPTH, "no returns (all NaN or zero)")
     return None
 
 
@@ -49,21 +70,21 @@ class SensorWatch:
 
     pause_after: float = 0.5  # s of robot time
     frozen_after: float = 0.5  # s of unchanged odometry while driven
-    problem: str | None = None
+    problem: SensorProblem | None = None
     since: float | None = None
     _odom_key: tuple | None = None
     _odom_since: float | None = None
 
-    def odometry_problem(self, now: float, reading: OdometryReading, commanded: VelocityCommand) -> str | None:
+    def odometry_problem(self, now: float, reading: OdometryReading, commanded: VelocityCommand) -> SensorProblem | None:
         key = (reading.stamp, reading.pose.x, reading.pose.y, reading.pose.yaw)
         if key != self._odom_key or abs(commanded.linear) < 0.05:
             self._odom_key, self._odom_since = key, now
             return None
         if self._odom_since is not None and now - self._odom_since >= self.frozen_after:
-            return "odometry: frozen (no change while driving)"
+            return SensorProblem.of(Sensor.ODOMETRY, "frozen (no change while driving)")
         return None
 
-    def update(self, now: float, problem: str | None) -> bool:
+    def update(self, now: float, problem: SensorProblem | None) -> bool:
         """Note this step's problem; True when it has lasted long enough to pause."""
         if problem is None:
             self.problem, self.since = None, None

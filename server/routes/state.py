@@ -9,79 +9,81 @@ import time
 from fastapi import APIRouter, HTTPException, Request, WebSocket, WebSocketDisconnect
 from fastapi.responses import Response, StreamingResponse
 
-from navigator.core.messages import PerceptionMsg
+from navigator.core.messages import Behaviour, CmdMsg, Mode, NavigatorState, PerceptionMsg, PoseMsg, Sensor, TimingsMsg
 from server import deps
-from server.schemas import ErrorDetail
+from server.schemas import ErrorDetail, Lamps, ServerState
 from server.supervisor import Supervisor
 
 router = APIRouter()
 
 
-def idle_state(fault: str | None) -> dict:
+def idle_state(fault: str | None, robot: str) -> NavigatorState:
     """The state before the navigator's first one (or after it died without one)."""
-    return {
-        "mode": "fault" if fault else "idle",
-        "behaviour": "idle",
-        "fsm_state": None,
-        "row_index": 0,
-        "rows_done": 0,
-        "direction": None,
-        "direction_source": None,
-        "pose": {"x": 0.0, "y": 0.0, "yaw": 0.0},
-        "pose_true": None,
-        "cmd": {"v": 0.0, "w": 0.0},
-        "perception": PerceptionMsg().model_dump(mode="json"),
-        "timings": {},
-        "event": fault or "navigator starting",
-        "warning": None,
-        "cause": fault,
-        "t": 0.0,
-        "frame": None,
-        "manual_by": None,
-        "planned_path": None,
-        "robot": "sim",
-        "sensors": None,
-        "latency_ms": None,
-        "sensor_fault": None,
-    }
+    origin = PoseMsg(x=0.0, y=0.0, yaw=0.0)
+    return NavigatorState(
+        t=0.0,
+        frame=None,
+        mode=Mode.FAULT if fault else Mode.IDLE,
+        behaviour=Behaviour.IDLE,
+        fsm_state=None,
+        row_index=0,
+        rows_done=0,
+        direction=None,
+        direction_source=None,
+        pose=origin,
+        pose_odom=origin,
+        cmd=CmdMsg(v=0.0, w=0.0),
+        perception=PerceptionMsg(),
+        timings=TimingsMsg(),
+        event=fault or "navigator starting",
+        cause=fault,
+        robot=robot,
+    )
 
 
-def state_json(sup: Supervisor, settings: deps.ServeSettings) -> dict:
+def lamps(sup: Supervisor, s: NavigatorState | None, settings: deps.ServeSettings, age: float | None) -> Lamps:
+    alive = sup.alive
+    sensors = {x.name: x.ok for x in s.sensors} if s is not None and s.sensors else None
+    fault = s.fault_sensor if s is not None else None
+    return Lamps(
+        camera=bool(
+            alive
+            and s is not None
+            and s.frame is not None
+            and (sensors is None or sensors.get("color"))
+            and fault not in (Sensor.CAMERA, Sensor.DEPTH)
+        ),
+        odometry=bool(alive and s is not None and (sensors is None or sensors.get("odom")) and fault is not Sensor.ODOMETRY),
+        heartbeat=bool(alive and age is not None and age < settings.heartbeat_timeout),
+        frame_rate=bool(alive and sup.snap.fps >= 0.8 * settings.navigator.fps),
+    )
+
+
+def server_state(sup: Supervisor, settings: deps.ServeSettings) -> ServerState:
     """The state as the API and the dashboard see it (the navigator's state plus the supervisor's view)."""
     snap = sup.snap
     s = snap.state
     now = time.time()
-    d = idle_state(snap.fault) if s is None else s.model_dump(mode="json")
-    alive = sup.alive
+    base = idle_state(snap.fault, settings.navigator.robot) if s is None else s
     age = now - snap.received if snap.received else None
-    sensors = {x.name: x.ok for x in s.sensors} if s is not None and s.sensors else None
-    fault = (s.sensor_fault or "") if s is not None else ""
-    d.update(
-        {
-            "navigator_pid": sup.pid if alive else None,
-            "navigator_alive": alive,
-            "fps": round(snap.fps, 2),
-            "recording": snap.recording,
-            "latency_s": round(now - snap.sent, 4) if snap.sent else None,
-            "heartbeat_age_s": round(age, 3) if age is not None else None,
-            "sent": snap.sent,
-            "lamps": {
-                "camera": bool(
-                    alive
-                    and s is not None
-                    and s.frame is not None
-                    and (sensors is None or sensors.get("color"))
-                    and not fault.startswith(("camera", "depth"))
-                ),
-                "odometry": bool(alive and s is not None and (sensors is None or sensors.get("odom")) and not fault.startswith("odometry")),
-                "heartbeat": bool(alive and age is not None and age < settings.heartbeat_timeout),
-                "frame_rate": bool(alive and snap.fps >= 0.8 * settings.navigator.fps),
-            },
-            "last_run": snap.last_run,
-            "seq": snap.seq,
-        }
+    return ServerState.model_construct(
+        **dict(base),
+        navigator_pid=sup.pid if sup.alive else None,
+        navigator_alive=sup.alive,
+        fps=round(snap.fps, 2),
+        recording=snap.recording,
+        latency_s=round(now - snap.sent, 4) if snap.sent else None,
+        heartbeat_age_s=round(age, 3) if age is not None else None,
+        sent=snap.sent,
+        lamps=lamps(sup, s, settings, age),
+        last_run=snap.last_run,
+        seq=snap.seq,
+        server_time=now,
     )
-    return d
+
+
+def state_json(sup: Supervisor, settings: deps.ServeSettings) -> dict:
+    return server_state(sup, settings).model_dump(mode="json")
 
 
 @router.get("/api/health")
@@ -89,7 +91,7 @@ async def health(sup: deps.SupervisorDep) -> dict:
     return {"status": "ok", "navigator_alive": sup.alive, "navigator_pid": sup.pid if sup.alive else None, "fault": sup.snap.fault}
 
 
-@router.get("/api/state")
+@router.get("/api/state", response_model=ServerState)
 async def get_state(sup: deps.SupervisorDep, settings: deps.SettingsDep) -> dict:
     return state_json(sup, settings)
 
@@ -164,7 +166,6 @@ async def ws_state(ws: WebSocket) -> None:
                     return
                 continue  # the last state is not taken yet: this one is dropped, the newest goes next
             msg = state_json(sup, settings)
-            msg["server_time"] = time.time()
             acks.event.clear()
             await asyncio.wait_for(ws.send_json(msg), SEND_TIMEOUT_S)
             sent_t = time.monotonic()
