@@ -55,6 +55,97 @@ def disagreement_figure(path: Path, rgb: np.ndarray, d, ref: tuple[float, float]
     cv2.imwrite(str(path), cv2.resize(im, (384, 384), interpolation=cv2.INTER_AREA), [cv2.IMWRITE_JPEG_QUALITY, 85])
 
 
+def load_test_split(test: Path, seg):
+    """The test split's labels (at 512 px), the network's maps of its frames, their central rows
+    and names."""
+    labels, nets, gts, names = [], [], [], []
+    for p in list_images(test / "image"):
+        lab = cv2.imread(str(test / "label" / p.name), cv2.IMREAD_GRAYSCALE)
+        gt = central_labelled_row(lab)
+        if gt is None:
+            continue
+        s = 512 / lab.shape[1]
+        labels.append(cv2.resize(lab, (512, 512), interpolation=cv2.INTER_NEAREST))
+        rgb = read_image(p)
+        nets.append((seg(rgb).prob, rgb.shape[1], rgb.shape[0], rgb))
+        gts.append((gt.top_x * s, gt.bottom_x * s, gt.angle_deg))
+        names.append(p.name)
+    return labels, nets, gts, names
+
+
+def crdld_accuracy(kind: str, masks, gts, names, cfg, conditions) -> dict:
+    """The central row within 5° and 25 px on CRDLD masks (labels or the network's), with the
+    median angle error, and per condition for the network."""
+    res, within, errs = {}, [], []
+    for (m, W, H, rgb), (_top, gt_bottom, gt_angle) in zip(masks, gts):
+        d = analyse_mask(m, W, H, PerceptionConfig(tsm=cfg), rgb)
+        sx = 512 / W
+        if d.line.found:
+            bx = (d.line.bottom_x + 0.5) * sx - 0.5
+            da = abs(d.line.angle_deg - gt_angle)
+            within.append(da <= 5 and abs(bx - gt_bottom) <= 25)
+            errs.append(da)
+        else:
+            within.append(False)
+            errs.append(float("inf"))
+    res[f"{kind}_within_5deg_25px"] = float(np.mean(within))
+    res[f"{kind}_median_angle_err_deg"] = float(np.median(errs))
+    if kind == "crdld_network":
+        by = {}
+        grouped = set().union(*conditions.values())
+        for cond, frames in list(conditions.items()) + [("other", None)]:
+            sel = [w for w, n in zip(within, names) if (n in frames if frames is not None else n not in grouped)]
+            missed = [n for w, n in zip(within, names) if not w and (n in frames if frames is not None else n not in grouped)]
+            by[cond] = {"frames": len(sel), "within": int(sum(sel)), "within_pct": 100.0 * float(np.mean(sel)), "missed": missed}
+        res["crdld_network_by_condition"] = by
+    return res
+
+
+def authors_results(ref: dict, authors: Path, seg, cfg, figures: str | None, first: bool) -> dict:
+    """TSM on the authors' masks, and the whole pipeline on their RGB frames per crop, against their output."""
+    res, bad, ok = {}, [], 0
+    for name, (t, b) in ref.items():
+        ln = triangle_scan(cv2.imread(str(authors / "mask" / name), cv2.IMREAD_GRAYSCALE), cfg)
+        if ln.found and agree(ln.top_x, ln.bottom_x, t, b):
+            ok += 1
+        else:
+            bad.append(name)
+    res["authors_masks_agree"] = ok
+    res["authors_masks_total"] = len(ref)
+    res["authors_masks_disagree"] = bad
+    per_crop: dict[str, list[bool]] = {}
+    for name, (t, b) in ref.items():
+        rgb = read_image(authors / "rgb" / name)
+        d = analyse_mask(seg(rgb).prob, rgb.shape[1], rgb.shape[0], PerceptionConfig(tsm=cfg), rgb)
+        s512 = 512 / rgb.shape[1]
+        ok = d.line.found and agree(d.line.top_x * s512, d.line.bottom_x * s512, t, b)
+        per_crop.setdefault(name.rsplit("_", 1)[0], []).append(bool(ok))
+        if not ok and figures and first:
+            disagreement_figure(Path(figures) / f"authors_{Path(name).stem}.jpg", rgb, d, (t, b), name)
+    res["pipeline_per_crop_agree"] = {k: f"{sum(v)}/{len(v)}" for k, v in sorted(per_crop.items())}
+    return res
+
+
+def turn_results(edge: Path, seg, cfg, nets, labels) -> dict:
+    """The turning direction on the real field-edge frames, and false turns in the middle of the field."""
+    res = {}
+    if edge.exists():
+        truth = {r["image"]: r["turn"] for r in csv.DictReader(open(edge / "turn.csv"))}
+        got = {}
+        for name in truth:
+            rgb = read_image(edge / "image" / name)
+            got[name] = analyse_mask(seg(rgb).prob, rgb.shape[1], rgb.shape[0], PerceptionConfig(tsm=cfg), rgb).turn.turn
+        res["edge_frames_right_turn"] = f"{sum(got[n] == truth[n] for n in truth)}/{len(truth)}"
+        res["edge_frames_turns"] = got
+    false_turns = 0
+    for (m, W, H, rgb), lab in zip(nets, labels):
+        ref_turn = analyse_mask(lab, cfg=PerceptionConfig(tsm=cfg)).turn.turn
+        d = analyse_mask(m, W, H, PerceptionConfig(tsm=cfg), rgb)
+        false_turns += ref_turn == "none" and d.turn.turn != "none"
+    res["crdld_middle_false_turns"] = false_turns
+    return res
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", default=None)
@@ -69,85 +160,14 @@ def main() -> int:
     ref = {r["image"]: (float(r["top_x"]), float(r["bottom_x"])) for r in csv.DictReader(open(authors / "authors_tsm_central_row.csv"))}
     report = new_report(benchmark="tsm_profiles")
     seg = RowSegmenter(args.weights)
-    test = root / "test"
-    images = list_images(test / "image")
-    labels, nets, gts, names = [], [], [], []
-    for p in images:
-        lab = cv2.imread(str(test / "label" / p.name), cv2.IMREAD_GRAYSCALE)
-        gt = central_labelled_row(lab)
-        if gt is None:
-            continue
-        s = 512 / lab.shape[1]
-        labels.append(cv2.resize(lab, (512, 512), interpolation=cv2.INTER_NEAREST))
-        rgb = read_image(p)
-        nets.append((seg(rgb).prob, rgb.shape[1], rgb.shape[0], rgb))
-        gts.append((gt.top_x * s, gt.bottom_x * s, gt.angle_deg))
-        names.append(p.name)
+    labels, nets, gts, names = load_test_split(root / "test", seg)
     conditions = load_frame_groups(CONDITIONS)
     for prof in PROFILES:
         cfg = TsmConfig.profile(prof)
-        res = {}
-        bad = []
-        ok = 0
-        for name, (t, b) in ref.items():
-            ln = triangle_scan(cv2.imread(str(authors / "mask" / name), cv2.IMREAD_GRAYSCALE), cfg)
-            if ln.found and agree(ln.top_x, ln.bottom_x, t, b):
-                ok += 1
-            else:
-                bad.append(name)
-        res["authors_masks_agree"] = ok
-        res["authors_masks_total"] = len(ref)
-        res["authors_masks_disagree"] = bad
+        res = authors_results(ref, authors, seg, cfg, args.figures, prof == PROFILES[0])
         for kind, masks in (("crdld_labels", [(m, 512, 512, None) for m in labels]), ("crdld_network", nets)):
-            within, errs = [], []
-            for (m, W, H, rgb), (_top, gt_bottom, gt_angle) in zip(masks, gts):
-                d = analyse_mask(m, W, H, PerceptionConfig(tsm=cfg), rgb)
-                sx = 512 / W
-                if d.line.found:
-                    bx = (d.line.bottom_x + 0.5) * sx - 0.5
-                    da = abs(d.line.angle_deg - gt_angle)
-                    within.append(da <= 5 and abs(bx - gt_bottom) <= 25)
-                    errs.append(da)
-                else:
-                    within.append(False)
-                    errs.append(float("inf"))
-            res[f"{kind}_within_5deg_25px"] = float(np.mean(within))
-            res[f"{kind}_median_angle_err_deg"] = float(np.median(errs))
-            if kind == "crdld_network":
-                by = {}
-                grouped = set().union(*conditions.values())
-                for cond, frames in list(conditions.items()) + [("other", None)]:
-                    sel = [w for w, n in zip(within, names) if (n in frames if frames is not None else n not in grouped)]
-                    missed = [n for w, n in zip(within, names) if not w and (n in frames if frames is not None else n not in grouped)]
-                    by[cond] = {"frames": len(sel), "within": int(sum(sel)), "within_pct": 100.0 * float(np.mean(sel)), "missed": missed}
-                res["crdld_network_by_condition"] = by
-        # the whole pipeline on the authors' RGB frames, per crop, against their output
-        per_crop: dict[str, list[bool]] = {}
-        for name, (t, b) in ref.items():
-            rgb = read_image(authors / "rgb" / name)
-            d = analyse_mask(seg(rgb).prob, rgb.shape[1], rgb.shape[0], PerceptionConfig(tsm=cfg), rgb)
-            s512 = 512 / rgb.shape[1]
-            ok = d.line.found and agree(d.line.top_x * s512, d.line.bottom_x * s512, t, b)
-            per_crop.setdefault(name.rsplit("_", 1)[0], []).append(bool(ok))
-            if not ok and args.figures and prof == PROFILES[0]:
-                disagreement_figure(Path(args.figures) / f"authors_{Path(name).stem}.jpg", rgb, d, (t, b), name)
-        res["pipeline_per_crop_agree"] = {k: f"{sum(v)}/{len(v)}" for k, v in sorted(per_crop.items())}
-        # turning direction on the real field-edge frames and false turns in the middle of the field
-        edge = root.parent / "field-edge-examples"
-        if edge.exists():
-            truth = {r["image"]: r["turn"] for r in csv.DictReader(open(edge / "turn.csv"))}
-            got = {}
-            for name in truth:
-                rgb = read_image(edge / "image" / name)
-                got[name] = analyse_mask(seg(rgb).prob, rgb.shape[1], rgb.shape[0], PerceptionConfig(tsm=cfg), rgb).turn.turn
-            res["edge_frames_right_turn"] = f"{sum(got[n] == truth[n] for n in truth)}/{len(truth)}"
-            res["edge_frames_turns"] = got
-        false_turns = 0
-        for (m, W, H, rgb), lab in zip(nets, labels):
-            ref_turn = analyse_mask(lab, cfg=PerceptionConfig(tsm=cfg)).turn.turn
-            d = analyse_mask(m, W, H, PerceptionConfig(tsm=cfg), rgb)
-            false_turns += ref_turn == "none" and d.turn.turn != "none"
-        res["crdld_middle_false_turns"] = false_turns
+            res.update(crdld_accuracy(kind, masks, gts, names, cfg, conditions))
+        res.update(turn_results(root.parent / "field-edge-examples", seg, cfg, nets, labels))
         report[prof] = res
     report["frames_crdld"] = len(gts)
     return emit_report(report, args.json)

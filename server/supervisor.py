@@ -44,6 +44,15 @@ class Snapshot:
     runs_ended: int = 0
     history: list[tuple[float, float, float]] = field(default_factory=list)  # (t, x, y) of the current run
 
+    def track(self, state: NavigatorState) -> None:
+        """The run's track, a point every 2 cm (thinned to half past 20000 points)."""
+        p = state.pose_true or state.pose
+        if state.mode in (Mode.AUTO, Mode.PAUSED, Mode.MANUAL):
+            if not self.history or abs(self.history[-1][1] - p.x) + abs(self.history[-1][2] - p.y) > 0.02:
+                self.history.append((state.t, p.x, p.y))
+                if len(self.history) > 20000:
+                    self.history = self.history[::2]
+
 
 class Supervisor:
     def __init__(
@@ -165,12 +174,7 @@ class Supervisor:
             if msg.get("jpeg"):
                 s.jpeg = msg["jpeg"]
                 s.frame_seq += 1
-            p = state.pose_true or state.pose
-            if state.mode in (Mode.AUTO, Mode.PAUSED, Mode.MANUAL):
-                if not s.history or abs(s.history[-1][1] - p.x) + abs(s.history[-1][2] - p.y) > 0.02:
-                    s.history.append((state.t, p.x, p.y))
-                    if len(s.history) > 20000:
-                        s.history = s.history[::2]
+            s.track(state)
             self._notify()
         elif kind == "result":
             fut = self._pending.pop(int(msg["id"]), None)

@@ -10,11 +10,13 @@ import pytest
 from navigator.behaviour.eor_vote import EorVote
 from navigator.behaviour.gaps import GapWatch
 from navigator.behaviour.row_line import RowLineEstimate, RowPrior, offset_from_line
-from navigator.behaviour.row_switching import RowSwitchConfig, RowSwitcher, RowSwitchState, SwitchInput, SwitchPlan, planned_path
-from navigator.behaviour.switch_supervisor import SwitchSupervisor
+from navigator.behaviour.switch.machine import RowSwitcher, planned_path
+from navigator.behaviour.switch.plan import RowSwitchConfig, SwitchInput, SwitchPlan
+from navigator.behaviour.switch.supervisor import SwitchSupervisor
 from navigator.behaviour.votes import RowsBeside, TurnVote, last_row_evidence
 from navigator.core.events import OperatorWarning
 from navigator.core.geometry import Line2D, RowPose
+from navigator.core.messages import RowSwitchState
 from navigator.robot.protocols import Pose2D
 from tests.helpers.built import lateral_histogram
 

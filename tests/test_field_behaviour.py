@@ -312,7 +312,7 @@ def test_a_new_row_slanted_against_the_last_rows_direction_is_not_taken():
 def _in_g_reenter(nav: FieldNavigator, d_r: float = 0.6) -> Pose2D:
     """Drive the first row to its end and jump the switch to G: the robot in the headland on
     the next row's line (d_r to the left), facing back into the field."""
-    from navigator.behaviour.row_switching import RowSwitchState
+    from navigator.core.messages import RowSwitchState
 
     drive(nav, 0.0, eor_at(6.0), 400)
     sw = nav.switcher
@@ -447,7 +447,9 @@ def test_o_f_is_voted_around_the_row_followed_not_around_the_neighbour_tsm_chose
 
 
 def test_an_earlier_switch_that_skipped_a_row_does_not_teach_the_fallback_d_r():
-    from navigator.behaviour.row_switching import RowSwitcher, RowSwitchState, SwitchPlan
+    from navigator.behaviour.switch.machine import RowSwitcher
+    from navigator.behaviour.switch.plan import SwitchPlan
+    from navigator.core.messages import RowSwitchState
     from tests.helpers.navsynth import masked_detection
 
     def done(d_r: float) -> RowSwitcher:

@@ -6,7 +6,8 @@ import math
 
 import pytest
 
-from navigator.behaviour.row_switching import RowSwitchConfig, RowSwitcher, SwitchInput
+from navigator.behaviour.switch.machine import RowSwitcher
+from navigator.behaviour.switch.plan import RowSwitchConfig, SwitchInput
 from navigator.robot.protocols import Pose2D
 from tests.helpers.switching import DT, IdealRobot, S, good_script, plan, run  # noqa: F401
 
@@ -172,12 +173,12 @@ def test_without_a_reference_image_the_row_is_left_on_odometry():
     seen = []
 
     def script(state, pose):
-        seen.append(set(sw.needs))
+        seen.append(sw.needs)
         return good_script()(state, pose)
 
     states, events = run(sw, robot, script)
     assert states[-1] is S.DONE
-    assert not any("similarity" in n for n in seen)
+    assert not any(n.similarity for n in seen)
     assert "no reference image of the row's end: end of row by odometry" in events
     b = dict((s.value, p) for s, p in sw.transitions)["B"]
     assert b.x + RowSwitchConfig().robot_length / 2 == pytest.approx(6.0, abs=0.05)
@@ -223,7 +224,7 @@ def test_the_turns_clear_the_headland_line_where_this_row_ends_short_of_it():
 
 
 def test_the_headland_is_where_the_last_row_driven_the_same_way_ended():
-    from navigator.behaviour.switch_supervisor import SwitchSupervisor
+    from navigator.behaviour.switch.supervisor import SwitchSupervisor
 
     sup = SwitchSupervisor(RowSwitchConfig(), reentry_gate=0.5, heading_gate_deg=15.0)
     first = plan(eor_along=6.0, reference=False)

@@ -8,8 +8,9 @@ import json
 import numpy as np
 import pytest
 
-from navigator.behaviour.row_switching import RowSwitcher, RowSwitchState
+from navigator.behaviour.switch.machine import RowSwitcher
 from navigator.behaviour.votes import RowsBeside, TurnVote
+from navigator.core.messages import RowSwitchState
 from navigator.robot.protocols import Pose2D
 from navigator.robot.sim.field import FieldConfig, FieldConfigError, generate_field, load_field_config
 from tests.helpers.built import lateral_histogram

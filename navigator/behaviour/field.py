@@ -11,8 +11,8 @@ arbitrates between small collaborators, each with one job:
 - ``TurnVote`` and ``RowsBeside`` (``votes``): O_F's turning direction over the first row,
   the last row, and the rows beside the rows followed (the spacing);
 - ``GapWatch`` (``gaps``): how far to drive on along the row line with no row in view;
-- ``SwitchSupervisor`` (``switch_supervisor``): plans and feeds each row switch (the A..G
-  machine of ``row_switching``) and learns from it.
+- ``SwitchSupervisor`` (``switch.supervisor``): plans each row switch, gathers what its state
+  needs from each frame, feeds the state machine (``switch.machine``) and learns from it.
 
 What needs the image is asked of the frame's ``Detection`` and handed on as numbers. A
 user-given direction and row count override O_F's.
@@ -28,9 +28,10 @@ import numpy as np
 
 from navigator.behaviour.following import RowFollowing
 from navigator.behaviour.row_line import RowPrior
-from navigator.behaviour.row_switching import RowSwitchConfig, RowSwitcher, RowSwitchState, SwitchInput, SwitchPlan, planned_path
-from navigator.behaviour.switch_supervisor import SwitchSupervisor
-from navigator.behaviour.views import GroundView, RowView, reentry_in_odometry, tsm_or_tracked
+from navigator.behaviour.switch.machine import RowSwitcher, planned_path
+from navigator.behaviour.switch.plan import RowSwitchConfig, SwitchPlan
+from navigator.behaviour.switch.supervisor import Senses, SwitchSupervisor
+from navigator.behaviour.views import GroundView, RowView
 from navigator.behaviour.votes import RowsBeside, last_row_evidence, not_the_edge, opposite
 from navigator.control.row_following import RowFollower, RowFollowingConfig
 from navigator.core.events import Event, Failure, FieldComplete, OperatorWarning, RowDone
@@ -145,9 +146,10 @@ class FieldNavigator:
         self.similarity = similarity
         self.follower = RowFollower(c.follow)
         self.status = FieldStatus()
-        self.switching = SwitchSupervisor(c.switch, c.reentry_gate, c.row_prior_heading_gate_deg)
         self.beside = RowsBeside()
         self.following = RowFollowing(c, self.ground, self.follower, self.beside, self.status)
+        senses = Senses(self.ground, self.follower, self.similarity, c.switch.exit_speed)
+        self.switching = SwitchSupervisor(c.switch, c.reentry_gate, c.row_prior_heading_gate_deg, senses)
         self.outcome: Outcome | None = None
         self.failure: str | None = None
         self.first_side: str | None = None if c.initial_turn == "auto" else c.initial_turn
@@ -294,38 +296,16 @@ class FieldNavigator:
         return self._step_switching(0.0, pose, frame, det, events, view)
 
     def _step_switching(self, dt, pose, frame, det, events: list[Event], view: RowView | None = None) -> FieldOutput:
-        sw, st, S = self.switcher, self.status, RowSwitchState
+        sw, st = self.switcher, self.status
         assert sw is not None
         st.behaviour = Behaviour.ROW_SWITCHING
-        if view is None:
-            view = tsm_or_tracked(self.follower, det)
-        if view is not None and sw.state is S.G_REENTER:
-            passes, note = self.switching.passes_reentry_gate(self.switching.reentry_offset(pose, self.ground.row_pose(view)))
-            if note is not None:
-                events.append(note)
-            view = view if passes else None
-        st.view = view
-        st.lateral_m = st.heading_error_deg = st.eor_distance = None
-        steer = None
-        if sw.state in (S.A_EOR_DETECTED, S.B_EXIT_ROW, S.G_REENTER) and det is not None and dt > 0:
-            fo = self.follower.update(view.line if view else None, dt, self.config.switch.exit_speed)
-            steer = fo.cmd.angular if fo.status == "tracking" else None
-        reentry = None
-        if "reentry" in sw.needs:
-            reentry, px = reentry_in_odometry(self.ground, pose, frame, det, view, sw.plan.side)
-            st.reentry_px = px or st.reentry_px
-        sim = None
-        if "similarity" in sw.needs and frame is not None and sw.state is S.B_EXIT_ROW:
-            sim = st.similarity = float(self.similarity.score(frame.rgb).score)
-        if sw.state in (S.A_EOR_DETECTED, S.B_EXIT_ROW) and view is not None:
-            d = st.eor_distance = self.ground.eor_distance(view)
-            if d is not None and self.row_start is not None:
-                self.switching.look_at_end(self._along(pose, sw.plan.row_heading) + d)
-        if view is not None and self.switching.wants_shortfall():
-            seen = self.ground.row_pose(view)
-            if seen is not None:
-                self.switching.look_at_next_row(seen)
-        result = self.switching.step(SwitchInput(dt, pose, view is not None, steer, reentry, sim))
+        step = self.switching.step_frame(dt, pose, frame, det, view, self.row_start)
+        events.extend(step.events)
+        st.view, st.lateral_m, st.heading_error_deg, st.eor_distance = step.view, None, None, step.eor_distance
+        st.reentry_px = step.reentry_px or st.reentry_px
+        if step.similarity is not None:
+            st.similarity = step.similarity
+        result = step.result
         out = result.output
         st.fsm_state = sw.state.value if sw.active else None
         st.d_r = sw.d_r
@@ -336,8 +316,8 @@ class FieldNavigator:
         if result.entered_g:
             self.follower.reset()
         if result.ended is None:
-            return self._output(out.cmd, bool(sw.needs & {"frame"}), events)
-        if sw.state is S.FAILED:
+            return self._output(out.cmd, sw.needs.frame, events)
+        if sw.failed:
             return self._fail(sw.failure or "row switch failed", events)
         return self._row_done(sw, out.cmd, events)
 

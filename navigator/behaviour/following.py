@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from navigator.behaviour.eor_vote import EorVote
 from navigator.behaviour.gaps import GapWatch
 from navigator.behaviour.row_line import RowLineEstimate, RowPrior, offset_from_line
-from navigator.behaviour.row_switching import hold_line_command
+from navigator.behaviour.switch.commands import hold_line_command
 from navigator.behaviour.views import GroundView, RowView, on_expected_line, tsm_or_tracked
 from navigator.behaviour.votes import RowsBeside, TurnVote
 from navigator.control.row_following import RowFollower

@@ -196,6 +196,6 @@ def add_parser(sub) -> None:
     tx.add_argument("--out", required=True, metavar="FILE", help="the bank, a .npz file")
     tx.add_argument("--frames", type=int, default=None, help="look at no more than this many frames")
     tx.set_defaults(func=cmd_sim_textures)
-    from navigator.cli import robot
+    from navigator.cli.robot import add_parsers as add_robot_parsers
 
-    robot.add_parsers(simsub)
+    add_robot_parsers(simsub)

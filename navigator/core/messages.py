@@ -35,6 +35,24 @@ class Behaviour(str, Enum):
     FAILED = "failed"
 
 
+class RowSwitchState(str, Enum):
+    """The row switch's states, each named after the position the robot drives to (the
+    paper's A..G), and its two ends. The letters live here and nowhere else."""
+
+    A_EOR_DETECTED = "A"
+    B_EXIT_ROW = "B"
+    C_ENTER_HEADLAND = "C"
+    D_TURN_1 = "D"
+    E_CROSS = "E"
+    F_TURN_2 = "F"
+    G_REENTER = "G"
+    DONE = "done"
+    FAILED = "failed"
+
+
+SWITCH_POSITIONS = tuple(s for s in RowSwitchState if s not in (RowSwitchState.DONE, RowSwitchState.FAILED))  # A..G, in order
+
+
 class Sensor(str, Enum):
     """A robot's input that the navigator checks before it steers on it."""
 

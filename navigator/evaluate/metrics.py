@@ -22,9 +22,19 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import UnivariateSpline
 
-TRANSITIONS = ("A->B", "B->C", "C->D", "D->E", "E->F")
-DISTANCE_TRANSITIONS = ("A->B", "B->C", "D->E")
-ANGLE_TRANSITIONS = ("C->D", "E->F")
+from navigator.core.messages import SWITCH_POSITIONS
+from navigator.core.messages import RowSwitchState as S
+
+
+def transition(a: S, b: S) -> str:
+    """A transition's name in the paper's table: ``A->B``."""
+    return f"{a.value}->{b.value}"
+
+
+A_B, B_C, C_D, D_E, E_F = (transition(a, b) for a, b in zip(SWITCH_POSITIONS, SWITCH_POSITIONS[1:6]))
+TRANSITIONS = (A_B, B_C, C_D, D_E, E_F)
+DISTANCE_TRANSITIONS = (A_B, B_C, D_E)
+ANGLE_TRANSITIONS = (C_D, E_F)
 
 
 def _segment_projection(points: np.ndarray, polyline: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -192,19 +202,20 @@ def switch_transition_errors(
     """
     sign = 1.0 if side == "left" else -1.0
     u = np.array([math.cos(row_direction), math.sin(row_direction)])
+    B, C, D, E, F = (s.value for s in (S.B_EXIT_ROW, S.C_ENTER_HEADLAND, S.D_TURN_1, S.E_CROSS, S.F_TURN_2))
     out: dict[str, float] = {}
-    if "B" in poses:
-        bx, by, byaw = poses["B"]
+    if B in poses:
+        bx, by, byaw = poses[B]
         front = np.array([bx, by]) + robot_length / 2 * np.array([math.cos(byaw), math.sin(byaw)])
-        out["A->B"] = float((front - np.array(row_end)) @ u)
-    if "B" in poses and "C" in poses:
-        out["B->C"] = float((np.array(poses["C"][:2]) - np.array(poses["B"][:2])) @ u) - c_distance
-    if "C" in poses and "D" in poses:
-        out["C->D"] = sign * _angle_deg(poses["D"][2] - poses["C"][2]) - 90.0
-    if "D" in poses and "E" in poses:
-        out["D->E"] = float(np.hypot(poses["E"][0] - poses["D"][0], poses["E"][1] - poses["D"][1])) - row_spacing
-    if "F" in poses:
-        out["E->F"] = sign * _angle_deg(poses["F"][2] - (row_direction + math.pi))
+        out[A_B] = float((front - np.array(row_end)) @ u)
+    if B in poses and C in poses:
+        out[B_C] = float((np.array(poses[C][:2]) - np.array(poses[B][:2])) @ u) - c_distance
+    if C in poses and D in poses:
+        out[C_D] = sign * _angle_deg(poses[D][2] - poses[C][2]) - 90.0
+    if D in poses and E in poses:
+        out[D_E] = float(np.hypot(poses[E][0] - poses[D][0], poses[E][1] - poses[D][1])) - row_spacing
+    if F in poses:
+        out[E_F] = sign * _angle_deg(poses[F][2] - (row_direction + math.pi))
     return out
 
 

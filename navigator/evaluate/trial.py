@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from navigator.core.messages import RowSwitchState
 from navigator.evaluate.metrics import (
     ROW_DONE,
     coverage_summary,
@@ -104,7 +105,7 @@ def _switch_outcomes(f, log: dict, switches: list[dict], robot_length: float, c_
     cfg = f.config
     errors, outcomes = [], []
     for sw in switches:
-        a = sw["poses"]["A"]
+        a = sw["poses"][RowSwitchState.A_EOR_DETECTED.value]
         i = int(f.nearest_row(a[0], a[1]))
         forward = math.cos(a[2]) >= 0
         x0, x1 = f.row_extent(i)

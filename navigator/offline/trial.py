@@ -19,14 +19,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from navigator.core.events import OperatorWarning
-from navigator.core.messages import Behaviour, Mode, NavigatorState, Start
+from navigator.core.messages import SWITCH_POSITIONS, Behaviour, Mode, NavigatorState, RowSwitchState, Start
 from navigator.evaluate.trial import CornerRecord, evaluate_corner, json_default, new_track_log, summarise
 from navigator.robot.sim.world import CORNERS, corner_start
 from navigator.runtime.session import sim_session
 
 __all__ = ["CORNERS", "TrialError", "TrialOptions", "TrialResult", "check_fit", "corner_start", "run_corner", "run_trial"]
 
-POSITIONS = ("A", "B", "C", "D", "E", "F", "G")
+POSITIONS = tuple(s.value for s in SWITCH_POSITIONS)  # A..G: leaving state X means position X reached
+A = RowSwitchState.A_EOR_DETECTED.value
 
 
 class TrialError(ValueError):
@@ -107,11 +108,11 @@ class CornerWatch:
         switching, prev = Behaviour.ROW_SWITCHING, self._prev_fsm
         if s.behaviour is switching and self._prev_behaviour is not switching:
             step = len(self.log["t"]) - 1
-            self._current = {"row_index": s.row_index, "side": s.direction, "t_A": s.t, "poses": {"A": pose}, "step_A": step}
+            self._current = {"row_index": s.row_index, "side": s.direction, "t_A": s.t, "poses": {A: pose}, "step_A": step}
         cur = self._current
         if cur is None:
             return
-        if s.fsm_state != prev and prev is not None and prev in POSITIONS and prev != "A":
+        if s.fsm_state != prev and prev is not None and prev in POSITIONS and prev != A:
             cur["poses"][prev] = pose
         if s.behaviour is not switching:
             if prev and prev in POSITIONS and prev not in cur["poses"]:

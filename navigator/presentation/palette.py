@@ -3,16 +3,11 @@ carries on a timeline. The recordings use it; the supervisor serves it to the da
 
 from __future__ import annotations
 
-from navigator.core.messages import Behaviour
+from navigator.core.messages import SWITCH_POSITIONS, Behaviour
 
+SWITCH_COLOURS = ((230, 159, 0), (86, 180, 233), (0, 158, 115), (240, 228, 66), (0, 114, 178), (213, 94, 0), (204, 121, 167))
 STATE_COLOURS: dict[str, tuple[int, int, int]] = {
-    "A": (230, 159, 0),
-    "B": (86, 180, 233),
-    "C": (0, 158, 115),
-    "D": (240, 228, 66),
-    "E": (0, 114, 178),
-    "F": (213, 94, 0),
-    "G": (204, 121, 167),
+    **{s.value: rgb for s, rgb in zip(SWITCH_POSITIONS, SWITCH_COLOURS)},  # A..G
     "following": (120, 190, 90),
     "idle": (170, 170, 170),
     "manual": (70, 130, 220),

@@ -16,6 +16,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from navigator.core.messages import RowSwitchState
 from navigator.presentation.palette import MODE_COLOURS, STATE_COLOURS, state_label
 from navigator.robot.body import HEXMAN, RobotBody
 
@@ -95,6 +96,9 @@ def field_strips(field) -> tuple[list[np.ndarray], list[np.ndarray]]:
         np.array([[c.row_length, y0, 0], [c.row_length, y1, 0]]),
     ]
     return rows, outline
+
+
+LOOKING_FOR_REENTRY = (RowSwitchState.A_EOR_DETECTED.value, RowSwitchState.B_EXIT_ROW.value)  # the states R is drawn in
 
 
 class RerunRecorder:
@@ -253,7 +257,7 @@ def camera_overlay(state, det):
         row=(p.top_x, p.P_r[0]) if row else None,
         anchor=tuple(p.A) if row and p.A is not None else None,
         eor_y=p.eor_y,
-        reentry=tuple(p.reentry) if p.reentry is not None and state.fsm_state in ("A", "B") else None,
+        reentry=tuple(p.reentry) if p.reentry is not None and state.fsm_state in LOOKING_FOR_REENTRY else None,
         caption=f"{state.mode.value}  {state.fsm_state or state.behaviour.value}  row {state.row_index + 1}",
         centre_mark=True,
     )

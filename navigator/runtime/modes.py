@@ -62,6 +62,16 @@ class ModeMachine:
         self._end(Mode.FAULT, cause)
         return Transition(True, f"fault: {cause}", end=True)
 
+    def pause_for(self, cause: str) -> None:
+        """The automation paused itself (a sensor bad for too long): the operator resumes it."""
+        self.mode, self.cause = Mode.PAUSED, cause
+
+    def automation_done(self, cause: str) -> None:
+        self.mode, self.cause = Mode.DONE, cause
+
+    def automation_failed(self, cause: str | None) -> None:
+        self.mode, self.cause = Mode.FAULT, cause
+
     def _estop(self, cmd: EStop) -> Transition:
         if self.mode is Mode.ESTOP:
             return Transition(True, "e-stop already latched")

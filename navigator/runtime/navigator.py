@@ -19,19 +19,16 @@ import asyncio
 import time
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 from navigator.behaviour.field import FieldNavigationConfig, FieldNavigator, Outcome
 from navigator.core.events import Event, OperatorWarning
 from navigator.core.messages import (
-    Behaviour,
-    CmdMsg,
     Command,
     CommandResult,
     Mode,
     NavigatorState,
     OperatorNotice,
-    SensorMsg,
     Severity,
     TimingsMsg,
 )
@@ -39,8 +36,8 @@ from navigator.robot.protocols import CameraFrame, VelocityCommand
 from navigator.robot.robot import Robot
 from navigator.runtime.estimation import HeadingFilterConfig, PoseEstimator
 from navigator.runtime.modes import ModeMachine
-from navigator.runtime.reporting import in_frame_of, perception_msg, pose_msg
-from navigator.runtime.sensor_guard import SensorProblem, SensorWatch, camera_problem, depth_problem, frame_problem, slowed
+from navigator.runtime.reporting import navigator_state
+from navigator.runtime.sensor_guard import SensorWatch, Sight, look, slowed
 
 
 @dataclass(frozen=True)
@@ -157,137 +154,77 @@ class Navigator:
         now = r.clock.now()
         dt = cfg.period if self._last_step_t is None else max(1e-6, now - self._last_step_t)
         self._last_step_t = now
-        if self.mode in (Mode.AUTO, Mode.PAUSED, Mode.MANUAL):
-            cause = r.link.health()
-            if cause is not None:
-                t = self.modes.fault(cause)
-                if t.end:
-                    self.automation = None
-                    r.drive.stop()
-                    self.note(t.message)
+        self._check_health()
         reading = r.odometry.read()
         pose = self.estimator.update(reading)
         auto = self.mode is Mode.AUTO and self.automation is not None
         want_frame = (auto and self._needs_frame) or cfg.always_capture
-        frame = det = None
-        problem: SensorProblem | None = None  # a sensor this step cannot be steered on
-        t_cap = t_det = t_beh = 0.0
-        if want_frame:
-            t0 = time.perf_counter()
-            try:
-                frame = r.camera.capture()
-            except Exception as exc:  # a bad frame is not a crash: the behaviour sees no frame
-                problem = camera_problem("no frames")
-                if self.sensor_watch.problem != problem:
-                    self.note(f"camera error: {exc}")
-                frame = None
-            if frame is not None:
-                problem = frame_problem(frame)
-                if problem is not None:
-                    frame = None  # never steered on
-                elif (problem := depth_problem(frame)) is not None:
-                    frame = replace(frame, depth=None)
-            t1 = time.perf_counter()
-            if frame is not None:
-                try:
-                    det = self.detector(frame.rgb)
-                except Exception as exc:
-                    self.note(f"perception error on frame {frame.index}: {exc}")
-                    det = None
-            t_cap, t_det = (t1 - t0) * 1000, (time.perf_counter() - t1) * 1000
-        cmd = VelocityCommand.stop()
+        sight = look(r.camera, lambda: self.detector, self.sensor_watch, self.note) if want_frame else Sight()
+        cmd, t_beh = VelocityCommand.stop(), 0.0
         if auto:
-            assert self.automation is not None
-            if self.modes.resume_pending:
-                self.automation.on_resume(pose)
-                self.modes.resume_pending = False
-            t2 = time.perf_counter()
-            out = self.automation.step(dt, pose, frame, det)
-            t_beh = (time.perf_counter() - t2) * 1000
-            for e in out.events:
-                self.note(e)
-            self.rows_done = out.rows_done
-            cmd = out.cmd
-            self._needs_frame = out.needs_frame
-            problem = problem or self.sensor_watch.odometry_problem(now, reading, self._last_cmd)
-            was = self.sensor_watch.problem
-            if self.sensor_watch.update(now, problem):
-                w = self.sensor_watch
-                self.modes.mode, self.modes.cause = Mode.PAUSED, f"{w.problem} for {w.pause_after:g} s: paused; resume when it is back"
-                self.note(f"paused: {w.problem}")
-                cmd = VelocityCommand.stop()
-            elif problem is not None:
-                if problem != was:
-                    self.note(f"{problem}: slowing down, not steering on it")
-                cmd = slowed(cmd)
-            if out.outcome is Outcome.DONE:
-                self.modes.mode, self.modes.cause = Mode.DONE, "field complete"
-                cmd = VelocityCommand.stop()
-            elif out.outcome is Outcome.FAILED:
-                self.modes.mode, self.modes.cause = Mode.FAULT, out.failure
-                cmd = VelocityCommand.stop()
+            cmd, t_beh = self._automate(dt, now, pose, reading, sight)
         elif self.mode is Mode.MANUAL:
             cmd = self.modes.teleop_command(now, cfg.teleop_timeout)
         r.link.engage(self.mode in (Mode.AUTO, Mode.PAUSED, Mode.MANUAL))
         r.drive.send(cmd)
         self._last_cmd = cmd
         if not auto:
-            self.sensor_watch.update(now, problem if want_frame else None)
-        self.last_frame, self.last_detection = frame, det
-        state = self._state(now, frame, det, pose, reading.pose, cmd, TimingsMsg(capture_ms=t_cap, perception_ms=t_det, behaviour_ms=t_beh))
+            self.sensor_watch.update(now, sight.problem if want_frame else None)
+        self.last_frame, self.last_detection = sight.frame, sight.det
+        timings = TimingsMsg(capture_ms=sight.capture_ms, perception_ms=sight.perception_ms, behaviour_ms=t_beh)
+        state = navigator_state(self, now, sight, pose, reading.pose, cmd, timings)
         self.state = state
         if self.recorder is not None:
-            self.recorder.log(state, frame, det)
+            self.recorder.log(state, sight.frame, sight.det)
         for fn in self._subscribers:
             fn(state)
         return state
 
-    def _state(self, now, frame, det, pose, odom, cmd, timings) -> NavigatorState:
-        a = self.automation
-        st = a.status if a is not None else None
-        perc = perception_msg(det, st, a.row_spacing if a is not None else None)
-        if self.mode is Mode.MANUAL:
-            behaviour = Behaviour.MANUAL
-        elif st is not None:
-            behaviour = st.behaviour
-        elif self.mode is Mode.DONE:
-            behaviour = Behaviour.DONE
-        else:
-            behaviour = Behaviour.IDLE
-        r = self.robot
-        gt = r.link.ground_truth()
-        inputs = r.link.sensors()
-        sensors = [SensorMsg(**s) for s in inputs] if inputs is not None else None
-        latency = r.link.latency_ms()
-        plan = a.planned_path(pose) if a is not None and self.mode in (Mode.AUTO, Mode.PAUSED) else []
-        return NavigatorState(
-            t=now,
-            frame=frame.index if frame is not None else None,
-            mode=self.mode,
-            behaviour=behaviour,
-            fsm_state=st.fsm_state if st is not None else None,
-            row_index=st.row_index if st is not None else 0,
-            rows_done=self.rows_done,
-            direction=st.direction if st is not None else None,
-            direction_source=st.direction_source if st is not None else None,
-            pose=pose_msg(pose),
-            pose_odom=pose_msg(odom),
-            pose_true=pose_msg(gt) if gt is not None else None,
-            cmd=CmdMsg(v=cmd.linear, w=cmd.angular),
-            perception=perc,
-            timings=timings,
-            event=self.last_event,
-            warning=self.warning,
-            cause=self.cause,
-            manual_by=self.manual_by,
-            planned_path=in_frame_of(plan, pose, gt) if plan else None,
-            robot=r.name,
-            sensors=sensors,
-            latency_ms=latency,
-            sensor_fault=self.sensor_watch.problem,
-            fault_sensor=self.sensor_watch.problem.sensor if self.sensor_watch.problem is not None else None,
-            notice=self.notice,
-        )
+    def _check_health(self) -> None:
+        """A robot that cannot be driven (a silent sensor on the wire) ends what runs, with the cause."""
+        if self.mode not in (Mode.AUTO, Mode.PAUSED, Mode.MANUAL):
+            return
+        cause = self.robot.link.health()
+        if cause is not None:
+            t = self.modes.fault(cause)
+            if t.end:
+                self.automation = None
+                self.robot.drive.stop()
+                self.note(t.message)
+
+    def _automate(self, dt: float, now: float, pose, reading, sight: Sight) -> tuple[VelocityCommand, float]:
+        """The field automation's step and what the sensors allow of its command: slowed while a
+        sensor is bad, paused once that lasts; its end (done, failed) ends the run."""
+        assert self.automation is not None
+        if self.modes.resume_pending:
+            self.automation.on_resume(pose)
+            self.modes.resume_pending = False
+        t0 = time.perf_counter()
+        out = self.automation.step(dt, pose, sight.frame, sight.det)
+        t_beh = (time.perf_counter() - t0) * 1000
+        for e in out.events:
+            self.note(e)
+        self.rows_done = out.rows_done
+        cmd = out.cmd
+        self._needs_frame = out.needs_frame
+        w = self.sensor_watch
+        problem = sight.problem or w.odometry_problem(now, reading, self._last_cmd)
+        was = w.problem
+        if w.update(now, problem):
+            self.modes.pause_for(f"{w.problem} for {w.pause_after:g} s: paused; resume when it is back")
+            self.note(f"paused: {w.problem}")
+            cmd = VelocityCommand.stop()
+        elif problem is not None:
+            if problem != was:
+                self.note(f"{problem}: slowing down, not steering on it")
+            cmd = slowed(cmd)
+        if out.outcome is Outcome.DONE:
+            self.modes.automation_done("field complete")
+            cmd = VelocityCommand.stop()
+        elif out.outcome is Outcome.FAILED:
+            self.modes.automation_failed(out.failure)
+            cmd = VelocityCommand.stop()
+        return cmd, t_beh
 
     # -- loops ---------------------------------------------------------------------------------
     def run_lockstep(self, max_time: float, until: Callable[[NavigatorState], bool] | None = None) -> NavigatorState:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from navigator.core.messages import PerceptionMsg, PoseMsg
+from navigator.core.messages import Behaviour, CmdMsg, Mode, NavigatorState, PerceptionMsg, PoseMsg, SensorMsg, TimingsMsg
 from navigator.robot.protocols import Pose2D
 
 
@@ -63,3 +63,56 @@ def in_frame_of(points: list[tuple[float, float]], pose: Pose2D, truth: Pose2D |
     dyaw = truth.yaw - pose.yaw
     c, s = math.cos(dyaw), math.sin(dyaw)
     return [(truth.x + c * (x - pose.x) - s * (y - pose.y), truth.y + s * (x - pose.x) + c * (y - pose.y)) for x, y in points]
+
+
+def automation_fields(a, mode: Mode, det) -> dict:
+    """The state's fields that the field automation reports (its status, its perception), or
+    those of no automation: what the navigator is doing in its mode."""
+    st = a.status if a is not None else None
+    if mode is Mode.MANUAL:
+        behaviour = Behaviour.MANUAL
+    elif st is not None:
+        behaviour = st.behaviour
+    elif mode is Mode.DONE:
+        behaviour = Behaviour.DONE
+    else:
+        behaviour = Behaviour.IDLE
+    return {
+        "behaviour": behaviour,
+        "fsm_state": st.fsm_state if st is not None else None,
+        "row_index": st.row_index if st is not None else 0,
+        "direction": st.direction if st is not None else None,
+        "direction_source": st.direction_source if st is not None else None,
+        "perception": perception_msg(det, st, a.row_spacing if a is not None else None),
+    }
+
+
+def navigator_state(nav, now: float, sight, pose, odom, cmd, timings: TimingsMsg) -> NavigatorState:
+    """The navigator's state after its step: what it did, saw and decided, for everyone who listens."""
+    a, r, problem = nav.automation, nav.robot, nav.sensor_watch.problem
+    gt = r.link.ground_truth()
+    inputs = r.link.sensors()
+    plan = a.planned_path(pose) if a is not None and nav.mode in (Mode.AUTO, Mode.PAUSED) else []
+    return NavigatorState(
+        t=now,
+        frame=sight.frame.index if sight.frame is not None else None,
+        mode=nav.mode,
+        **automation_fields(a, nav.mode, sight.det),
+        rows_done=nav.rows_done,
+        pose=pose_msg(pose),
+        pose_odom=pose_msg(odom),
+        pose_true=pose_msg(gt) if gt is not None else None,
+        cmd=CmdMsg(v=cmd.linear, w=cmd.angular),
+        timings=timings,
+        event=nav.last_event,
+        warning=nav.warning,
+        cause=nav.cause,
+        manual_by=nav.manual_by,
+        planned_path=in_frame_of(plan, pose, gt) if plan else None,
+        robot=r.name,
+        sensors=[SensorMsg(**s) for s in inputs] if inputs is not None else None,
+        latency_ms=r.link.latency_ms(),
+        sensor_fault=problem,
+        fault_sensor=problem.sensor if problem is not None else None,
+        notice=nav.notice,
+    )

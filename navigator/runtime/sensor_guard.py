@@ -6,7 +6,8 @@ and a camera with no frames. Pure checks, and the watch that turns a problem las
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -100,3 +101,45 @@ class SensorWatch:
 
 def slowed(cmd: VelocityCommand, factor: float = 0.5) -> VelocityCommand:
     return VelocityCommand(cmd.linear * factor, cmd.angular * factor) if math.isfinite(cmd.linear) else VelocityCommand.stop()
+
+
+@dataclass
+class Sight:
+    """One step's look through the camera: the frame steered on (None: none, or a bad one), its
+    detection, the sensor problem seen, and what capture and perception took."""
+
+    frame: CameraFrame | None = None
+    det: object | None = None  # navigator.perception.pipeline.Detection
+    problem: SensorProblem | None = None
+    capture_ms: float = 0.0
+    perception_ms: float = 0.0
+
+
+def look(camera, detector, watch: SensorWatch, note) -> Sight:
+    """Capture a frame and detect in it; a bad frame (or none) is never steered on, depth with
+    no returns is dropped, and a camera or perception error is an event, never a crash.
+    ``detector()`` gives the detector (loaded on first use)."""
+    t0 = time.perf_counter()
+    sight = Sight()
+    try:
+        frame = camera.capture()
+    except Exception as exc:  # a bad frame is not a crash: the behaviour sees no frame
+        sight.problem = camera_problem("no frames")
+        if watch.problem != sight.problem:
+            note(f"camera error: {exc}")
+        frame = None
+    if frame is not None:
+        sight.problem = frame_problem(frame)
+        if sight.problem is not None:
+            frame = None  # never steered on
+        elif (problem := depth_problem(frame)) is not None:
+            sight.problem, frame = problem, replace(frame, depth=None)
+    t1 = time.perf_counter()
+    if frame is not None:
+        try:
+            sight.det = detector()(frame.rgb)
+        except Exception as exc:
+            note(f"perception error on frame {frame.index}: {exc}")
+    sight.frame = frame
+    sight.capture_ms, sight.perception_ms = (t1 - t0) * 1000, (time.perf_counter() - t1) * 1000
+    return sight

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import math
 
-from navigator.behaviour.row_switching import RowSwitcher, RowSwitchState, SwitchInput, SwitchPlan
+from navigator.behaviour.switch.machine import RowSwitcher
+from navigator.behaviour.switch.plan import SwitchInput, SwitchPlan
+from navigator.core.messages import RowSwitchState
 from navigator.robot.protocols import Pose2D
 
 S = RowSwitchState

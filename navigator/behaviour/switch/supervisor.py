@@ -1,5 +1,7 @@
-"""Supervision of the row switches: plans each one from what the rows taught, feeds the state
-machine what it needs from each frame, and learns from each switch for the next."""
+"""Supervision of the row switches: plans each one from what the rows taught, gathers from each
+frame what the switch's state needs (``SwitchNeeds``) and feeds it to the state machine, and
+learns from each switch for the next. The arbiter hands it the frame and takes the command;
+it never names a switch state."""
 
 from __future__ import annotations
 
@@ -9,9 +11,13 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from navigator.behaviour.row_line import RowOffset, offset_from_line
-from navigator.behaviour.row_switching import RowSwitchConfig, RowSwitcher, RowSwitchState, SwitchInput, SwitchOutput, SwitchPlan
+from navigator.behaviour.switch.machine import RowSwitcher
+from navigator.behaviour.switch.plan import RowSwitchConfig, SwitchInput, SwitchOutput, SwitchPlan
+from navigator.behaviour.views import GroundView, RowView, reentry_in_odometry, tsm_or_tracked
+from navigator.control.row_following import RowFollower
 from navigator.core.events import Event
-from navigator.core.geometry import RowPose
+from navigator.core.geometry import Line2D, RowPose
+from navigator.core.messages import RowSwitchState
 from navigator.robot.protocols import wrap_angle
 
 
@@ -24,13 +30,35 @@ class SwitchResult:
     ended: RowSwitcher | None = None
 
 
+@dataclass(frozen=True)
+class SwitchStep:
+    """A switch's step with what it saw: the row it trusted, R's pixel, the similarity and the
+    distance to the row's end (for the status), and the events of the gathering."""
+
+    result: SwitchResult
+    view: RowView | None
+    reentry_px: tuple[float, float] | None
+    similarity: float | None
+    eor_distance: float | None
+    events: list[Event]
+
+
+class Senses:
+    """What the switch supervisor looks with: the ground under the camera, the row follower
+    (its tracked line and steering) and the similarity to the reference image."""
+
+    def __init__(self, ground: GroundView, follower: RowFollower, similarity, exit_speed: float) -> None:
+        self.ground, self.follower, self.similarity, self.exit_speed = ground, follower, similarity, exit_speed
+
+
 class SwitchSupervisor:
     """The current row switch (if any) and what earlier ones measured: the crossing scale of
     the wheels on the headland (true metres over odometry metres, from where the next row was
     seen in G), and each switch's d_r."""
 
-    def __init__(self, config: RowSwitchConfig, reentry_gate: float, heading_gate_deg: float) -> None:
+    def __init__(self, config: RowSwitchConfig, reentry_gate: float, heading_gate_deg: float, senses: Senses | None = None) -> None:
         self.config = config
+        self.senses = senses
         self.reentry_gate = reentry_gate
         self.heading_gate = math.radians(heading_gate_deg)
         self.switcher: RowSwitcher | None = None
@@ -108,13 +136,49 @@ class SwitchSupervisor:
         assert self.switcher is not None
         self._shortfall.append(self.switcher.sign * seen.lateral_offset)
 
+    def step_frame(self, dt: float, pose, frame, det, view: RowView | None, row_start: tuple[float, float] | None) -> SwitchStep:
+        """One step of the switch on this frame: what its state needs gathered (the row in view,
+        gated in re-entry; the follower's steering; R; the similarity; looks at the row's end and
+        at the next row), then the machine's step."""
+        sw, sn = self.switcher, self.senses
+        assert sw is not None and sn is not None
+        needs, events = sw.needs, []
+        if view is None:
+            view = tsm_or_tracked(sn.follower, det)
+        if view is not None and needs.next_row:
+            passes, note = self.passes_reentry_gate(self.reentry_offset(pose, sn.ground.row_pose(view)))
+            if note is not None:
+                events.append(note)
+            view = view if passes else None
+        steer = None
+        if needs.steer and det is not None and dt > 0:
+            fo = sn.follower.update(view.line if view else None, dt, sn.exit_speed)
+            steer = fo.cmd.angular if fo.status == "tracking" else None
+        reentry = px = None
+        if needs.reentry:
+            reentry, px = reentry_in_odometry(sn.ground, pose, frame, det, view, sw.plan.side)
+        sim = None
+        if needs.similarity and frame is not None:
+            sim = float(sn.similarity.score(frame.rgb).score)
+        eor_distance = None
+        if needs.row_end and view is not None:
+            eor_distance = sn.ground.eor_distance(view)
+            if eor_distance is not None and row_start is not None:
+                self.look_at_end(Line2D(sw.plan.row_heading, row_start).along(pose) + eor_distance)
+        if view is not None and self.wants_shortfall():
+            seen = sn.ground.row_pose(view)
+            if seen is not None:
+                self.look_at_next_row(seen)
+        result = self.step(SwitchInput(dt, pose, view is not None, steer, reentry, sim))
+        return SwitchStep(result, view, px, sim, eor_distance, events)
+
     def step(self, inp: SwitchInput) -> SwitchResult:
         sw = self.switcher
         assert sw is not None
         before = sw.state
         out = sw.step(inp)
         entered_g = sw.state is RowSwitchState.G_REENTER and before is not RowSwitchState.G_REENTER
-        if sw.state not in (RowSwitchState.DONE, RowSwitchState.FAILED):
+        if sw.active:
             return SwitchResult(out, entered_g)
         self.switches.append(sw)
         self.switcher = None
