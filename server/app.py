@@ -22,6 +22,7 @@ from fastapi.responses import FileResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from navigator import __version__
 from server import deps
 from server.deps import ServeSettings, Views
 from server.guards import Guards
@@ -105,7 +106,7 @@ def create_app(settings: ServeSettings, supervisor: Supervisor | None = None, sc
                     views.scene.stop()
             await sup.stop()
 
-    app = FastAPI(title="rownav supervisor", lifespan=lifespan)
+    app = FastAPI(title="rownav supervisor", version=__version__, lifespan=lifespan)
     app.add_middleware(Guards)
     app.state.supervisor, app.state.settings, app.state.store, app.state.views = sup, settings, store, views
     app.state.closing = threading.Event()  # set at shutdown: the streams end

@@ -3,7 +3,7 @@ its body, so that what the schema says is what the server does (checked by schem
 
 from __future__ import annotations
 
-from pydantic import BaseModel
+from pydantic import BaseModel, Field
 
 from navigator.core.messages import NavigatorState
 
@@ -43,10 +43,10 @@ COMMAND_RESPONSES: dict = {
 class Lamps(BaseModel):
     """The header's lamps: is each part of the loop working now."""
 
-    camera: bool  # frames arrive and are steered on
+    camera: bool = Field(description="frames arrive and are steered on")
     odometry: bool
-    heartbeat: bool  # the navigator process answers
-    frame_rate: bool  # at 80 % of the camera rate at least
+    heartbeat: bool = Field(description="the navigator process answers")
+    frame_rate: bool = Field(description="at 80 % of the camera rate at least")
 
 
 class ServerState(NavigatorState):
@@ -55,12 +55,12 @@ class ServerState(NavigatorState):
 
     navigator_pid: int | None = None
     navigator_alive: bool = False
-    fps: float = 0.0  # states a second from the navigator
-    recording: str | None = None  # the id of the run under way
-    latency_s: float | None = None  # navigator to supervisor, this state
+    fps: float = Field(0.0, description="states a second from the navigator")
+    recording: str | None = Field(None, description="the id of the run under way")
+    latency_s: float | None = Field(None, description="navigator to supervisor, this state")
     heartbeat_age_s: float | None = None
-    sent: float = 0.0  # the navigator's wall time when it sent the state
+    sent: float = Field(0.0, description="the navigator's wall time when it sent the state")
     lamps: Lamps
-    last_run: dict | None = None  # the last run's summary (its lists in run.json)
-    seq: int = 0  # states received so far
-    server_time: float | None = None  # the supervisor's wall time now (the page shows the state's age)
+    last_run: dict | None = Field(None, description="the last run's summary (its lists in run.json)")
+    seq: int = Field(0, description="states received so far")
+    server_time: float | None = Field(None, description="the supervisor's wall time now (the page shows the state's age)")

@@ -194,7 +194,9 @@ def test_bad_numbers_are_refused(argv, msg, capsys):
 def test_version_help_and_bare_subcommands(capsys):
     with pytest.raises(SystemExit) as e:
         main(["--version"])
-    assert e.value.code == 0 and capsys.readouterr().out.startswith("rownav ")
+    import navigator
+
+    assert e.value.code == 0 and capsys.readouterr().out.strip() == f"rownav {navigator.__version__}"
     assert main(["sim"]) == 2
     err = capsys.readouterr().err
     assert "rownav sim render" in err and "sim_command" not in err

@@ -45,6 +45,11 @@ def test_a_sweep_runs_on_a_ray_cluster_given_its_address(form):
     # a loaded 2-core machine may need more than Ray's 30 s to start the per-client server
     env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0", RAY_CLIENT_SERVER_CHECK_CHANNEL_TIMEOUT_S="120")
     ray_cli = [sys.executable, "-c", "import sys; from ray.scripts.scripts import main; sys.exit(main())"]
+    # a cluster with token authentication (Ray's default for `ray start` since 2.5x): the head and
+    # the sweep share a token made for this test (HOME here: not the user's own ~/.ray)
+    made = subprocess.run([*ray_cli, "get-auth-token", "--generate"], env=dict(env, HOME=str(temp)), capture_output=True, timeout=60)
+    if made.returncode == 0 and (temp / ".ray" / "auth_token").exists():
+        env["RAY_AUTH_TOKEN_PATH"] = str(temp / ".ray" / "auth_token")
     head_out = (temp / "head.out").open("w")
     head = subprocess.Popen(
         [*ray_cli, "start", "--head", "--block", "--node-ip-address", "127.0.0.1", "--port", str(gcs_port), "--temp-dir", str(temp),

@@ -46,6 +46,10 @@ def test_page_loads_with_camera_and_map(page, srv):
     page.wait_for_function("document.getElementById('camera').naturalWidth > 0", timeout=15000)
     assert page.evaluate("document.getElementById('camera').naturalWidth") == 480
     assert page.locator("#btn-estop").is_visible()
+    import navigator
+
+    page.wait_for_function("document.getElementById('version').textContent.length > 0", timeout=15000)
+    assert page.locator("#version").text_content() == navigator.__version__
     # a warning for the operator shows in its own banner (the state carries it; none yet)
     assert page.locator("#warning").is_hidden()
     page.wait_for_function("window.rownav && window.rownav.state.last && window.rownav.state.last.cmd", timeout=15000)

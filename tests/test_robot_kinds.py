@@ -130,7 +130,8 @@ def test_the_dashboard_serves_a_registered_kind(tmp_path):
     app = create_app(ServeSettings(token="t", navigator=nav, viser_port=None, rerun_web_port=None))
     auth = {"Authorization": "Bearer t", "X-Operator": "tester"}
     with TestClient(app) as client:
-        state = _wait(lambda: (s := client.get("/api/state").json())["robot"] == "toy" and s)
+        state = _wait(lambda: (s := client.get("/api/state").json())["seq"] > 0 and s)  # the navigator's own state
+        assert state["robot"] == "toy"
         assert state["mode"] == "idle" and state["pose_true"] is None
         cfg = client.get("/api/config").json()
         assert cfg["robot_kind"] == "toy" and cfg["look"] is None

@@ -318,6 +318,9 @@ def test_the_dashboard_page_is_served(srv):
     assert srv.client.get("/web/app.js").status_code == 200
     cfg = srv.client.get("/api/config").json()
     assert cfg["max_linear"] == 1.0 and "viser_url" in cfg and cfg["look"] == "stylised"
+    import navigator
+
+    assert cfg["version"] == navigator.__version__  # the one source, as `rownav --version` says it
     field = srv.client.get("/api/field").json()
     assert len(field["rows"]) == 4
     # what the dashboard draws with comes from the navigator, not from the page

@@ -436,6 +436,7 @@ async function recordings() {
 async function boot() {
   showTokenState();
   try { state.config = await (await fetch("/api/config")).json(); } catch (e) { state.config = null; }
+  if (state.config && state.config.version) $("version").textContent = state.config.version;
   if (state.config && state.config.viser_url) { $("viser-link").href = state.config.viser_url; $("viser-link").hidden = false; }
   if (state.config && state.config.rerun_url) { $("rerun-link").href = state.config.rerun_url; $("rerun-link").hidden = false; }
   for (let i = 0; i < 60 && !state.field; i++) {

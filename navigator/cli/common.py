@@ -36,12 +36,9 @@ class Help(argparse.HelpFormatter):
 
 
 def version() -> str:
-    try:
-        from importlib.metadata import version
+    from navigator import __version__
 
-        return version("rownav")
-    except Exception:  # noqa: BLE001 - not installed: running from the source tree
-        return "0.1.0"
+    return __version__
 
 
 def add_field_options(p: argparse.ArgumentParser, seed_help: str) -> None:

@@ -149,7 +149,7 @@ class _State(BaseModel):
 class PoseMsg(_State):
     x: float
     y: float
-    yaw: float  # rad
+    yaw: float = Field(description="rad")
 
 
 class CmdMsg(_State):
@@ -161,24 +161,24 @@ class PerceptionMsg(_State):
     """This step's perception, in the camera image's pixels (None where not seen or not run)."""
 
     row_found: bool = False
-    row_source: str | None = None  # "tsm", or "tracked" when TSM jumped and the row was found near the last line
-    A: tuple[float, float] | None = None  # anchor (top point) of the central row
-    P_r: tuple[float, float] | None = None  # bottom point of the central row
-    top_x: float | None = None  # the row line at the image's top row
-    dtheta_deg: float | None = None  # Δθ
-    dl_px: float | None = None  # ΔL_x2
-    eor_y: float | None = None  # EOR line
-    lateral_m: float | None = None  # the robot's cross-track offset from the row seen by the camera (left positive)
-    heading_error_deg: float | None = None  # and its heading error against the row (turned left positive)
+    row_source: str | None = Field(None, description="'tsm', or 'tracked' when TSM jumped and the row was found near the last line")
+    A: tuple[float, float] | None = Field(None, description="anchor (top point) of the central row")
+    P_r: tuple[float, float] | None = Field(None, description="bottom point of the central row")
+    top_x: float | None = Field(None, description="the row line at the image's top row")
+    dtheta_deg: float | None = Field(None, description="Δθ")
+    dl_px: float | None = Field(None, description="ΔL_x2")
+    eor_y: float | None = Field(None, description="EOR line")
+    lateral_m: float | None = Field(None, description="the robot's cross-track offset from the row seen by the camera (left positive)")
+    heading_error_deg: float | None = Field(None, description="and its heading error against the row (turned left positive)")
     eor_distance_m: float | None = None
     eor_doubted: bool = False
-    reentry: tuple[float, float] | None = None  # R
+    reentry: tuple[float, float] | None = Field(None, description="R")
     d_r: float | None = None
-    row_spacing_m: float | None = None  # the spacing of the rows beside the ones followed (checks d_r)
+    row_spacing_m: float | None = Field(None, description="the spacing of the rows beside the ones followed (checks d_r)")
     similarity: float | None = None
     o_f: float | None = None
-    turn: str | None = None  # this frame's O_F decision
-    image_size: tuple[int, int] | None = None  # (width, height)
+    turn: str | None = Field(None, description="this frame's O_F decision")
+    image_size: tuple[int, int] | None = Field(None, description="(width, height)")
 
 
 class TimingsMsg(_State):
@@ -190,11 +190,11 @@ class TimingsMsg(_State):
 class SensorMsg(_State):
     """One input of a robot on the wire: how often it arrives and how old its latest sample is."""
 
-    name: str  # color, depth, camera_info, odom, imu, ...
+    name: str = Field(description="color, depth, camera_info, odom, imu, ...")
     topic: str
     rate_hz: float
-    age_s: float | None  # None: nothing received yet
-    ok: bool  # within its timeout (or not needed)
+    age_s: float | None = Field(description="None: nothing received yet")
+    ok: bool = Field(description="within its timeout (or not needed)")
 
 
 class OperatorNotice(_State):
@@ -202,35 +202,39 @@ class OperatorNotice(_State):
 
     severity: Severity
     message: str
-    t: float  # robot time it was raised
+    t: float = Field(description="robot time it was raised")
 
 
 class NavigatorState(_State):
     """One step of the navigator, everything an operator's screen shows."""
 
-    t: float  # seconds on the robot's clock
-    frame: int | None  # camera frame index of this step (None: no frame this step)
-    mode: Mode
-    behaviour: Behaviour
-    fsm_state: str | None  # A...G while switching rows
-    row_index: int  # 0-based row being covered
-    rows_done: int
-    direction: str | None  # the next turn: left or right
-    direction_source: str | None  # "O_F" or "user"
-    pose: PoseMsg  # estimate: odometry position, fused heading (odometry frame)
-    pose_odom: PoseMsg  # wheel odometry alone
-    pose_true: PoseMsg | None = None  # ground truth, when simulated
-    cmd: CmdMsg
-    perception: PerceptionMsg
-    timings: TimingsMsg
-    event: str  # the last human-readable event
-    warning: str | None = None  # the run's latest warning for the operator (events that begin "warning:")
-    cause: str | None = None  # why the run ended (fault, stop, e-stop, done)
-    manual_by: str | None = None  # who holds manual control
-    planned_path: list[tuple[float, float]] | None = None  # the row switch still ahead, in the frame of pose_true (else pose)
-    robot: str = "sim"  # the robot's kind: sim, ros2, replay
-    sensors: list[SensorMsg] | None = None  # a robot on the wire: each topic's rate and age
-    latency_ms: float | None = None  # camera stamp to published command, this step (a robot on the wire)
-    sensor_fault: str | None = None  # a sensor not steered on now ("camera: black frames"); lasting 0.5 s, it pauses the run
-    fault_sensor: Sensor | None = None  # which sensor that is
-    notice: OperatorNotice | None = None  # the warning above, typed: its severity and message
+    t: float = Field(description="seconds on the robot's clock")
+    frame: int | None = Field(description="camera frame index of this step (None: no frame this step)")
+    mode: Mode = Field(description="idle, auto, paused, manual, estop, fault or done")
+    behaviour: Behaviour = Field(description="what the navigator does within its mode")
+    fsm_state: str | None = Field(description="A...G while switching rows")
+    row_index: int = Field(description="0-based row being covered")
+    rows_done: int = Field(description="rows covered so far in this run")
+    direction: str | None = Field(description="the next turn: left or right")
+    direction_source: str | None = Field(description="'O_F' or 'user'")
+    pose: PoseMsg = Field(description="estimate: odometry position, fused heading (odometry frame)")
+    pose_odom: PoseMsg = Field(description="wheel odometry alone")
+    pose_true: PoseMsg | None = Field(None, description="ground truth, when simulated")
+    cmd: CmdMsg = Field(description="the velocity command of this step (m/s, rad/s)")
+    perception: PerceptionMsg = Field(description="this step's perception, in the camera image's pixels")
+    timings: TimingsMsg = Field(description="what capture, perception and behaviour took, ms")
+    event: str = Field(description="the last human-readable event")
+    warning: str | None = Field(None, description="the run's latest warning for the operator (events that begin 'warning:')")
+    cause: str | None = Field(None, description="why the run ended (fault, stop, e-stop, done)")
+    manual_by: str | None = Field(None, description="who holds manual control")
+    planned_path: list[tuple[float, float]] | None = Field(
+        None, description="the row switch still ahead, in the frame of pose_true (else pose)"
+    )
+    robot: str = Field("sim", description="the robot's kind: sim, ros2, replay")
+    sensors: list[SensorMsg] | None = Field(None, description="a robot on the wire: each topic's rate and age")
+    latency_ms: float | None = Field(None, description="camera stamp to published command, this step (a robot on the wire)")
+    sensor_fault: str | None = Field(
+        None, description="a sensor not steered on now ('camera: black frames'); lasting 0.5 s, it pauses the run"
+    )
+    fault_sensor: Sensor | None = Field(None, description="which sensor that is")
+    notice: OperatorNotice | None = Field(None, description="the warning above, typed: its severity and message")

@@ -74,6 +74,7 @@ async def takeover(op: deps.OperatorDep, lease: deps.LeaseDep, sup: deps.Supervi
 
 @router.post("/api/release")
 async def release(op: deps.OperatorDep, lease: deps.LeaseDep, sup: deps.SupervisorDep) -> JSONResponse:
+    """Hand manual control back (only the lease's holder, ``X-Lease``): a run under way resumes."""
     held = _lease_of(sup)
     if held is not None and not sup.lease.held_by(lease):
         return _refused(sup, f"manual control is held by {held.holder}: only its holder releases it")
@@ -90,8 +91,17 @@ def _simple(command_type):
     return endpoint
 
 
+SUMMARIES = {
+    "start": "Start a fresh field run (auto); a navigator that died is started afresh first",
+    "stop": "Stop the run: the robot stops, the run ends with who stopped it as its cause",
+    "pause": "Pause the run in its state (the robot holds)",
+    "resume": "Resume a paused run from where it is",
+    "estop": "Emergency stop: zero velocity at once, latched until reset",
+    "estop/reset": "Clear a latched emergency stop",
+}
+
 for _path, _type in SIMPLE.items():
-    router.add_api_route(f"/api/{_path}", _simple(_type), methods=["POST"], name=_path.replace("/", "_"))
+    router.add_api_route(f"/api/{_path}", _simple(_type), methods=["POST"], name=_path.replace("/", "_"), summary=SUMMARIES[_path])
 
 
 @router.post("/api/teleop")
@@ -102,6 +112,8 @@ async def teleop(
     sup: deps.SupervisorDep,
     settings: deps.SettingsDep,
 ) -> JSONResponse:
+    """Drive by hand (the lease's holder, ``X-Lease``): ``{v, w}`` within the limits; silence for the
+    dead-man time stops the robot."""
     held = _lease_of(sup)
     if held is None:
         return _refused(sup, "teleop ignored: not in manual mode (take over first)")

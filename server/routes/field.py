@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, HTTPException, Request
 
+from navigator import __version__
 from navigator.evaluate.metrics import ROW_DONE
 from navigator.presentation.palette import field_map, palette
 from navigator.robot.body import HEXMAN
@@ -24,6 +25,8 @@ async def get_config(
     settings: deps.SettingsDep,
     views: deps.ViewsDep,
 ) -> dict:
+    """What the dashboard draws with: the robot's footprint, the palette, the row-done rule, the
+    teleop limits and dead-man time, the version, and links to viser and rerun."""
     host = request.url.hostname or settings.host
     nav = settings.navigator
     rerun_url = None
@@ -46,6 +49,7 @@ async def get_config(
         "teleop_timeout_s": hello.get("teleop_timeout_s", NavigatorConfig().teleop_timeout),
         "robot": {"length": robot["length"], "width": robot["width"]},
         "colours": palette(),
+        "version": __version__,
         "row_done": {"full_share": ROW_DONE.full_share, "corridor_share": 1 / ROW_DONE.corridor_divisor, "bin_m": ROW_DONE.bin_m},
     }
 
@@ -58,6 +62,7 @@ async def get_config(
     },
 )
 async def get_field(sup: deps.SupervisorDep) -> dict:
+    """The field's rows (a simulated field, or one a robot's true pose comes from)."""
     hello = sup.snap.hello
     if hello is None:
         raise HTTPException(status_code=503, detail="navigator starting")
@@ -70,4 +75,5 @@ async def get_field(sup: deps.SupervisorDep) -> dict:
 
 @router.get("/api/track")
 async def get_track(sup: deps.SupervisorDep) -> dict:
+    """The run's driven track so far (metres)."""
     return {"points": [[round(x, 3), round(y, 3)] for _, x, y in sup.snap.history]}

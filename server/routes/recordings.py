@@ -13,6 +13,7 @@ router = APIRouter()
 
 @router.get("/api/recordings")
 async def recordings(store: deps.StoreDep) -> list[dict]:
+    """Past runs and replays, newest first: outcome and cause, figures, the recording's URL and size."""
     return store.list()
 
 

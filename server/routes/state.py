@@ -88,11 +88,13 @@ def state_json(sup: Supervisor, settings: deps.ServeSettings) -> dict:
 
 @router.get("/api/health")
 async def health(sup: deps.SupervisorDep) -> dict:
+    """Whether the supervisor answers, and its navigator process lives."""
     return {"status": "ok", "navigator_alive": sup.alive, "navigator_pid": sup.pid if sup.alive else None, "fault": sup.snap.fault}
 
 
 @router.get("/api/state", response_model=ServerState)
 async def get_state(sup: deps.SupervisorDep, settings: deps.SettingsDep) -> dict:
+    """The state now (``/ws/state`` streams the same at 10 Hz or more)."""
     return state_json(sup, settings)
 
 
@@ -230,6 +232,7 @@ async def camera_stream(request: Request, sup: deps.SupervisorDep) -> StreamingR
     },
 )
 async def camera_jpg(sup: deps.SupervisorDep) -> Response:
+    """The newest annotated camera frame (mask, row line, EOR line, re-entry point)."""
     if sup.snap.jpeg is None:
         raise HTTPException(status_code=503, detail="no frame yet")
     return Response(sup.snap.jpeg, media_type="image/jpeg", headers={"Cache-Control": "no-store"})
