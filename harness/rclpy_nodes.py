@@ -2,10 +2,12 @@
 virtual environment of their own with the ROS 2 wheels from PyPI (``ros-rclpy`` for Kilted,
 ``ros-jazzy-rclpy`` for Jazzy) on ``rmw_fastrtps_cpp``, never with rownav imported.
 
-    python rclpy_nodes.py robot --seconds S [--qos sensor|reliable] [--stamped] [--stop-camera-after S] --log FILE
+    python rclpy_nodes.py robot --frames FILE.npz --seconds S [--qos sensor|reliable] [--stamped] --log FILE
         a robot: publishes a camera (rgb8, bgr8 or jpeg), depth (16UC1 or 32FC1), CameraInfo,
-        Odometry and Imu at 10 Hz from a synthetic field; logs every command it hears on
-        /cmd_vel (Twist or TwistStamped) as JSON lines {t, v, w, stamp}
+        Odometry and Imu at 10 Hz, the frames (rgb, depth) played from FILE in a loop; logs
+        every command it hears on /cmd_vel (Twist or TwistStamped) as JSON lines {t, v, w,
+        stamp}, and what comes on /diagnostics and /rownav/planned_path as {topic, t, ...}.
+        SIGUSR1 stops its camera (odometry goes on); SIGUSR2 publishes true on /rownav/estop.
     python rclpy_nodes.py listen --seconds S [--qos sensor|reliable] --drive V,W --log FILE
         a listener: counts what arrives on each sensor topic (rate and first arrival) and
         publishes /cmd_vel at 20 Hz (reliable or best effort); writes a JSON summary
@@ -26,9 +28,6 @@ from nav_msgs.msg import Odometry
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image, Imu
 
-W, H = 320, 240
-FX = FY = 0.5 * W / math.tan(math.radians(69.0) / 2)
-
 
 def qos(kind: str, depth: int = 5) -> QoSProfile:
     if kind == "sensor":
@@ -36,27 +35,14 @@ def qos(kind: str, depth: int = 5) -> QoSProfile:
     return QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=depth)
 
 
-def field_image(t: float) -> np.ndarray:
-    """Green rows on brown soil converging to a vanishing point, drifting with time."""
-    img = np.zeros((H, W, 3), np.uint8)
-    img[:] = (110, 85, 70)
-    vx, vy = W / 2 + 10 * math.sin(0.3 * t), -40.0
-    ys = np.arange(H, dtype=np.float32)
-    for bx in (-0.6 * W, 0.5 * W, 1.6 * W):
-        xs = vx + (bx - vx) * (ys - vy) / (H - 1 - vy)
-        half = 2 + 10 * (ys / H)
-        for y in range(0, H, 1):
-            a, b = int(xs[y] - half[y]), int(xs[y] + half[y])
-            img[y, max(0, a) : max(0, min(W, b))] = (40, 150, 40)
-    return img
-
-
-def camera_messages(stamp, t: float, encoding: str, depth_encoding: str):
-    """One frame as the camera driver would send it: the image (or its JPEG), aligned depth at
-    2 m and CameraInfo."""
+def camera_messages(stamp, rgb: np.ndarray, depth: np.ndarray, encoding: str, depth_encoding: str):
+    """One frame as the camera driver would send it: the image (or its JPEG), aligned depth and
+    CameraInfo."""
     import cv2
 
-    rgb = field_image(t)
+    H, W = rgb.shape[:2]
+    fx = 0.5 * W / math.tan(math.radians(69.0) / 2)
+    fy = 0.5 * H / math.tan(math.radians(42.0) / 2)
     if encoding == "jpeg":
         img = CompressedImage()
         img.header.stamp, img.header.frame_id, img.format = stamp, "camera", "jpeg"
@@ -68,13 +54,14 @@ def camera_messages(stamp, t: float, encoding: str, depth_encoding: str):
         img.data = (rgb if encoding == "rgb8" else rgb[..., ::-1]).tobytes()
     d = Image()
     d.header.stamp, d.height, d.width = stamp, H, W
+    metres = np.nan_to_num(depth, nan=0.0)
     if depth_encoding == "16UC1":
-        d.encoding, d.step, d.data = "16UC1", 2 * W, np.full((H, W), 2000, np.uint16).tobytes()
+        d.encoding, d.step, d.data = "16UC1", 2 * W, np.clip(metres * 1000, 0, 65535).astype(np.uint16).tobytes()
     else:
-        d.encoding, d.step, d.data = "32FC1", 4 * W, np.full((H, W), 2.0, np.float32).tobytes()
+        d.encoding, d.step, d.data = "32FC1", 4 * W, depth.astype(np.float32).tobytes()
     info = CameraInfo()
     info.header.stamp, info.height, info.width = stamp, H, W
-    info.k = [FX, 0.0, W / 2, 0.0, FY, H / 2, 0.0, 0.0, 1.0]
+    info.k = [fx, 0.0, (W - 1) / 2, 0.0, fy, (H - 1) / 2, 0.0, 0.0, 1.0]
     return img, d, info
 
 
@@ -93,6 +80,14 @@ def motion_messages(stamp, pose: list[float], cmd: list[float]):
 
 
 def robot(args) -> int:
+    import signal
+
+    from diagnostic_msgs.msg import DiagnosticArray
+    from nav_msgs.msg import Path
+    from std_msgs.msg import Bool
+
+    frames = np.load(args.frames)
+    rgbs, depths = frames["rgb"], frames["depth"]
     rclpy.init()
     node = rclpy.create_node("stock_robot")
     q = qos(args.qos)
@@ -102,27 +97,47 @@ def robot(args) -> int:
         node.create_publisher(CameraInfo, "/camera/color/camera_info", q),
     )
     pub_odom, pub_imu = node.create_publisher(Odometry, "/odom", q), node.create_publisher(Imu, "/imu/data", q)
+    pub_estop = node.create_publisher(Bool, "/rownav/estop", qos("reliable", 10))
     log = open(args.log, "w")  # noqa: SIM115
-    pose, cmd = [0.0, 0.0, 0.0], [0.0, 0.0]
+    pose, cmd, flags = [0.0, 0.0, 0.0], [0.0, 0.0], {"camera": True, "estop": False}
+    signal.signal(signal.SIGUSR1, lambda *_: flags.update(camera=False))
+    signal.signal(signal.SIGUSR2, lambda *_: flags.update(estop=True))
+
+    def write(rec: dict) -> None:
+        log.write(json.dumps(rec) + "\n")
+        log.flush()
 
     def on_cmd(msg) -> None:
         twist = msg.twist if isinstance(msg, TwistStamped) else msg
         cmd[:] = [twist.linear.x, twist.angular.z]
-        rec = {"t": time.time(), "v": twist.linear.x, "w": twist.angular.z}
+        rec = {"topic": "/cmd_vel", "t": time.time(), "v": twist.linear.x, "w": twist.angular.z}
         if isinstance(msg, TwistStamped):
             rec["stamp"] = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        log.write(json.dumps(rec) + "\n")
-        log.flush()
+        write(rec)
+
+    def on_diagnostics(msg) -> None:
+        names = [s.name for s in msg.status]
+        mode = next((kv.value for s in msg.status if s.name == "rownav: navigator" for kv in s.values if kv.key == "mode"), None)
+        write({"topic": "/diagnostics", "t": time.time(), "names": names, "mode": mode})
 
     node.create_subscription(TwistStamped if args.stamped else Twist, "/cmd_vel", on_cmd, qos("sensor", 10))  # takes either kind of writer
-    t0 = time.time()
+    node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, qos("reliable", 10))
+    node.create_subscription(Path, "/rownav/planned_path", lambda m: write({"topic": "/rownav/planned_path", "t": time.time(),
+                                                                             "poses": len(m.poses)}), qos("reliable", 1))  # fmt: skip
+    t0, n = time.time(), [0]
 
     def publish() -> None:
-        t = time.time() - t0
         stamp = node.get_clock().now().to_msg()
-        if args.stop_camera_after is None or t <= args.stop_camera_after:
-            for pub, msg in zip(pubs, camera_messages(stamp, t, args.encoding, args.depth)):
+        if flags["camera"]:
+            i = n[0] % len(rgbs)
+            for pub, msg in zip(pubs, camera_messages(stamp, rgbs[i], depths[i], args.encoding, args.depth)):
                 pub.publish(msg)
+            n[0] += 1
+        if flags["estop"]:
+            flags["estop"] = False
+            m = Bool()
+            m.data = True
+            pub_estop.publish(m)
         pose[2] += cmd[1] * 0.1
         pose[0] += cmd[0] * 0.1 * math.cos(pose[2])
         pose[1] += cmd[0] * 0.1 * math.sin(pose[2])
@@ -131,8 +146,7 @@ def robot(args) -> int:
 
     node.create_timer(0.1, publish)
     print("stock robot up", flush=True)
-    end = time.time() + args.seconds
-    while rclpy.ok() and time.time() < end:
+    while rclpy.ok() and time.time() - t0 < args.seconds:
         rclpy.spin_once(node, timeout_sec=0.05)
     log.close()
     node.destroy_node()
@@ -189,13 +203,13 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="node", required=True)
     r = sub.add_parser("robot")
+    r.add_argument("--frames", required=True, help="an .npz with rgb (N,H,W,3) uint8 and depth (N,H,W) float32 metres")
     r.add_argument("--seconds", type=float, default=30.0)
     r.add_argument("--qos", choices=("sensor", "reliable"), default="sensor")
     r.add_argument("--encoding", choices=("rgb8", "bgr8", "jpeg"), default="rgb8")
     r.add_argument("--camera-topic", default="/camera/color/image_raw")
     r.add_argument("--depth", choices=("16UC1", "32FC1"), default="16UC1")
     r.add_argument("--stamped", action="store_true", help="listen for TwistStamped on /cmd_vel")
-    r.add_argument("--stop-camera-after", type=float, default=None)
     r.add_argument("--log", required=True)
     lsn = sub.add_parser("listen")
     lsn.add_argument("--seconds", type=float, default=10.0)

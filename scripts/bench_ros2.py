@@ -5,6 +5,11 @@ in-process trial of the same corner, the end-to-end latency from camera stamp to
 command, and the replay speed on a recorded bag.
 
     python scripts/bench_ros2.py [--field paper-sugar-beet] [--corner S1] [--bag-seconds 60] [--json docs/bench/ros2.json]
+    python scripts/bench_ros2.py --stock kilted,jazzy [--stock-seconds 30] [--json docs/bench/ros2.json]
+
+With ``--stock``: camera stamp to command at a stock rclpy robot (Kilted, Jazzy; TwistStamped
+says which frame each command answers), idle and with one core kept busy, p50 and p95; target
+<= 50 ms median idle (issue 33).
 
 Targets (issue 18): over DDS on the paper field's S1, 100 % coverage, 0 damage, cross-track
 within 1 cm of the in-process run; median latency <= 50 ms; replay >= 3x real time.
@@ -119,6 +124,28 @@ def replay_speed(field: str, seconds: float, tmp: Path) -> dict:
     }
 
 
+def stock_latency(distros: list[str], seconds: float, tmp: Path) -> dict:
+    """Camera stamp to command at a stock rclpy robot (TwistStamped), each distro idle and with
+    one core kept busy by another process, each run in a network namespace of its own."""
+    from harness.stock_ros2 import netns_prefix, ros_python
+
+    prefix = netns_prefix()
+    out: dict = {}
+    for distro in distros:
+        if prefix is None or not ros_python(distro).exists():
+            out[distro] = {"skipped": "no network namespace or no ROS 2 wheels (scripts/setup.sh dev)"}
+            continue
+        for load in (False, True):
+            res = tmp / f"latency-{distro}-{load}.json"
+            cmd = [*prefix, sys.executable, "-m", "harness.stock_ros2", "latency", "--ros", distro, "--seconds", str(seconds)]
+            cmd += ["--out", str(res)]
+            subprocess.run(cmd + (["--load"] if load else []), cwd=Path(__file__).resolve().parent.parent, timeout=seconds + 300)
+            key = f"{distro}_{'one_core_busy' if load else 'idle'}"
+            out[key] = json.loads(res.read_text()) if res.exists() else {"error": "no result"}
+            print(key, out[key], flush=True)
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--field", default="paper-sugar-beet")
@@ -129,6 +156,8 @@ def main() -> int:
     ap.add_argument("--timeout", type=float, default=2400.0, help="wall seconds allowed for the DDS run")
     ap.add_argument("--skip-loop", action="store_true", help="only the replay speed")
     ap.add_argument("--only-dds", action="store_true", help="only the run over DDS, merged into --json's other figures")
+    ap.add_argument("--stock", default=None, metavar="DISTROS", help="only the latency with stock rclpy robots: kilted,jazzy")
+    ap.add_argument("--stock-seconds", type=float, default=30.0)
     ap.add_argument("--json", default=None)
     ap.add_argument("--work", default=None, help="keep the runs, bags and logs in this folder (default: a temporary one)")
     a = ap.parse_args()
@@ -137,6 +166,13 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(a.work or d)
         tmp.mkdir(parents=True, exist_ok=True)
+        if a.stock:
+            report["stock_rclpy_latency"] = stock_latency(a.stock.split(","), a.stock_seconds, tmp)
+            if a.json and Path(a.json).exists():
+                old = json.loads(Path(a.json).read_text())
+                report.update({k: old[k] for k in ("over_dds", "in_process", "replay") if k in old})
+            emit_report(report, a.json)
+            return 0
         if not a.skip_loop:
             report["over_dds"] = over_dds(a.field, a.seed, a.corner, a.camera, tmp, 150, a.timeout)
             print("over DDS:", report["over_dds"], flush=True)

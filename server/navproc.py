@@ -249,6 +249,8 @@ class NavigatorLink:
         self.run: RunRecorder | None = None
         self._send_lock = threading.Lock()  # the step and the figures thread share the channel
         self.finishing: list[threading.Thread] = []
+        self.held: tuple | None = None  # (message id, Start, deadline): a start waiting for the robot's sensors
+        self.clock = time.monotonic  # what the start's grace is counted on
         self._fps_t, self._fps_n, self.fps = time.monotonic(), 0, 0.0
 
     def new_run(self) -> RunRecorder:
@@ -281,12 +283,13 @@ class NavigatorLink:
         self.finishing.append(t)
 
     def take_commands(self) -> None:
-        from navigator.core.messages import Mode, Start
+        from navigator.core.messages import Start
 
-        nav = self.nav
+        self.check_start()
         while self.conn.poll():
             msg = self.conn.recv()
             if msg.get("kind") == "shutdown":
+                nav = self.nav
                 if self.run is not None and nav.state is not None:
                     meta = self.run.end(nav.state)  # the outcome now; the figures if there is time before the kill
                     self.run.with_figures(meta, nav.state)
@@ -295,17 +298,71 @@ class NavigatorLink:
             if msg.get("kind") != "command":
                 continue
             mid, cmd = read_command(msg)
-            fresh = isinstance(cmd, Start) and nav.mode not in (Mode.AUTO, Mode.PAUSED, Mode.MANUAL, Mode.ESTOP)
-            if fresh:
-                if self.run is not None and nav.state is not None:
-                    self.end_run(nav.state)
-                self.run = self.new_run()
-            result = nav.submit(cmd)
-            if fresh and not result.accepted:
-                self.run = None
-            elif result.accepted and self.run is not None and cmd.type in INTERVENTIONS:
-                self.run.note_intervention(cmd.type, cmd.source, nav.state.t if nav.state is not None else None)
-            self.send(result_msg(mid, result))
+            if self.held is not None:
+                self.answer_held(cmd)
+            if isinstance(cmd, Start) and self.fresh_start() and self.nav.robot.link.awaiting():
+                self.hold_start(mid, cmd)  # answered once the sensors are heard, or refused past the grace
+                continue
+            self.send(result_msg(mid, self.apply(cmd)))
+
+    def fresh_start(self) -> bool:
+        from navigator.core.messages import Mode
+
+        return self.nav.mode not in (Mode.AUTO, Mode.PAUSED, Mode.MANUAL, Mode.ESTOP)
+
+    def apply(self, cmd):
+        """A command to the navigator; a fresh start begins a run (its recording, its run.json)."""
+        from navigator.core.messages import Start
+
+        nav = self.nav
+        fresh = isinstance(cmd, Start) and self.fresh_start()
+        if fresh:
+            if self.run is not None and nav.state is not None:
+                self.end_run(nav.state)
+            self.run = self.new_run()
+        result = nav.submit(cmd)
+        if fresh and not result.accepted:
+            self.run = None
+        elif result.accepted and self.run is not None and cmd.type in INTERVENTIONS:
+            self.run.note_intervention(cmd.type, cmd.source, nav.state.t if nav.state is not None else None)
+        return result
+
+    # -- a start that waits for the robot's sensors ------------------------------------------------
+    def hold_start(self, mid: int, cmd) -> None:
+        """Discovery is not a fault: a robot on the wire whose camera or odometry has not been heard
+        yet (a navigator just respawned, a node still starting) is not driven, and the start waits
+        up to the robot's grace for their first samples."""
+        link = self.nav.robot.link
+        self.held = (mid, cmd, self.clock() + link.start_grace_s)
+        self.nav.note(f"start waits for the robot's sensors (up to {link.start_grace_s:g} s): {'; '.join(link.awaiting())}")
+
+    def check_start(self) -> None:
+        """The held start: begun once every required sensor is heard, refused past the grace."""
+        if self.held is None:
+            return
+        mid, cmd, deadline = self.held
+        missing = self.nav.robot.link.awaiting()
+        if missing and self.clock() < deadline:
+            return
+        self.held = None
+        if missing:
+            from navigator.core.messages import CommandResult
+
+            message = f"not started: after {self.nav.robot.link.start_grace_s:g} s, {'; '.join(missing)}"
+            self.nav.note(message)
+            self.send(result_msg(mid, CommandResult(accepted=False, mode=self.nav.mode, message=message)))
+            return
+        self.send(result_msg(mid, self.apply(cmd)))
+
+    def answer_held(self, cmd) -> None:
+        """A stop or e-stop while a start waits: the start is refused (the command itself follows)."""
+        from navigator.core.messages import CommandResult, EStop, Start, Stop
+
+        if isinstance(cmd, (Stop, EStop, Start)):
+            mid, held, _ = self.held
+            self.held = None
+            why = "another start came" if isinstance(cmd, Start) else f"{cmd.type} by {cmd.source}"
+            self.send(result_msg(mid, CommandResult(accepted=False, mode=self.nav.mode, message=f"not started: {why} while it waited")))
 
     def publish(self, state) -> None:
         from navigator.core.messages import Mode
@@ -390,6 +447,7 @@ async def _serve(conn, cfg: NavProcConfig) -> None:
                 "camera_aspect": k.width / k.height,
             },
             "teleop_timeout_s": session.config.teleop_timeout,
+            "start_grace_s": robot.link.start_grace_s,
         }
     )
     stop = asyncio.Event()

@@ -292,6 +292,8 @@ class Supervisor:
         except (OSError, BrokenPipeError) as exc:
             self._pending.pop(self._ids, None)
             return CommandResult(accepted=False, mode=mode, message=f"navigator unreachable: {exc}")
+        if isinstance(cmd, Start):  # a start may wait for a robot's sensors (its discovery grace)
+            timeout += float((self.snap.hello or {}).get("start_grace_s", 0.0))
         try:
             res = await asyncio.wait_for(fut, timeout)
         except asyncio.TimeoutError:

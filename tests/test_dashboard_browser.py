@@ -66,25 +66,27 @@ def test_page_loads_with_camera_and_map(page, srv):
 
 def test_a_robot_on_the_wire_shows_a_lamp_per_topic(page, srv):
     """The simulated robot has no topics: no sensor lamps. A state with ``sensors`` (a ROS 2
-    robot) gets one lamp each, lit by its ``ok``, with its rate and age in the title; the topic
-    name is text, never markup."""
+    robot) gets one lamp each, coloured by its status (waiting for discovery, ok, silent), with its
+    rate and age in the title; the topic name is text, never markup."""
     page.wait_for_function("window.rownav && window.rownav.state.last && window.rownav.state.last.cmd", timeout=15000)
     assert page.locator("#sensor-lamps").is_hidden()
     assert text(page, "#robot-kind").lower() == "sim" and page.locator("#cmd-latency-wrap").is_hidden()
     lamps = page.evaluate(
         """(() => { rownav.update({...rownav.state.last, robot: 'ros2', latency_ms: 41.6, sensors: [
-             {name: 'color', topic: '/camera/color/image_raw', rate_hz: 10.02, age_s: 0.04, ok: true},
-             {name: 'odom', topic: '/odom<img src=x>', rate_hz: 0, age_s: null, ok: false}]});
+             {name: 'color', topic: '/camera/color/image_raw', rate_hz: 10.02, age_s: 0.04, ok: true, status: 'ok', publishers: 1},
+             {name: 'odom', topic: '/odom<img src=x>', rate_hz: 0, age_s: null, ok: false, status: 'waiting', publishers: 0},
+             {name: 'imu', topic: '/imu/data', rate_hz: 0, age_s: 2.5, ok: false, status: 'silent', publishers: 1}]});
            const box = document.getElementById('sensor-lamps');
-           return [box.hidden, [...box.children].map(e => [e.textContent, e.classList.contains('on'), e.title]),
+           return [box.hidden, [...box.children].map(e => [e.textContent, e.dataset.status, getComputedStyle(e).backgroundColor, e.title]),
                    document.getElementById('robot-kind').textContent, document.getElementById('cmd-latency').textContent,
                    box.querySelectorAll('img').length]; })()"""
     )
     assert lamps[0] is False
-    assert lamps[1] == [
-        ["rgb", True, "/camera/color/image_raw: 10.0 Hz, last 40 ms ago"],
-        ["odom", False, "/odom<img src=x>: 0.0 Hz, nothing received"],
-    ]
+    (rgb, odom, imu) = lamps[1]
+    assert rgb[:2] == ["rgb", "ok"] and rgb[3] == "/camera/color/image_raw: 10.0 Hz, last 40 ms ago"
+    assert odom[:2] == ["odom", "waiting"] and odom[3] == "/odom<img src=x>: 0.0 Hz, waiting: no publisher found"
+    assert imu[:2] == ["imu", "silent"] and imu[3] == "/imu/data: 0.0 Hz, last 2500 ms ago (silent)"
+    assert len({rgb[2], odom[2], imu[2]}) == 3  # waiting, ok and silent in three colours
     assert lamps[2:] == ["ros2", "42", 0]
 
 

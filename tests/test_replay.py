@@ -18,7 +18,7 @@ import pytest
 
 from harness.ros2 import ROOT
 
-SUMMARY_KEYS = {"frames", "row_found_pct", "jitter_deg", "eor_events", "turn_votes", "fps"}
+SUMMARY_KEYS = {"frames", "row_found_pct", "row_accepted_pct", "jitter_deg", "eor_events", "turn_votes", "fps"}
 COLUMNS = ["stamp", "top_x", "bottom_x", "angle_deg", "offset_px", "eor_y", "turn", "v", "w", "fsm_state"]
 
 
@@ -53,7 +53,7 @@ def test_a_recorded_bag_replays_frame_by_frame(bag, tmp_path):
     assert len(rows) == 120 and list(rows[0]) == COLUMNS
     summary = json.loads((out / "summary.json").read_text())
     assert SUMMARY_KEYS <= set(summary) and summary["frames"] == 120
-    assert summary["row_found_pct"] > 50 and summary["eor_events"] >= 1
+    assert summary["row_accepted_pct"] > 50 and summary["row_found_pct"] > 30 and summary["eor_events"] >= 1
     assert {r["fsm_state"] for r in rows} & {"A", "B"}  # the row's end was reached
     verify = subprocess.run(
         [str(Path(sys.executable).parent / "rerun"), "rrd", "verify", str(out / "replay.rrd")], capture_output=True, text=True
@@ -112,7 +112,7 @@ def test_a_video_of_simulator_frames_replays(tmp_path):
     rows = _rows(out)
     summary = json.loads((out / "summary.json").read_text())
     assert len(rows) == 30 == summary["frames"] and SUMMARY_KEYS <= set(summary)
-    assert summary["row_found_pct"] > 80 and summary["jitter_deg"] is not None
+    assert summary["row_accepted_pct"] > 80 and summary["row_found_pct"] > 40 and summary["jitter_deg"] is not None
     assert float(rows[-1]["stamp"]) == pytest.approx(2.9)  # the video's own clock
 
 
@@ -168,3 +168,38 @@ def test_a_missing_topic_or_an_unknown_encoding_is_one_line(bag, tmp_path):
     assert len(_rows(out)) == 5
     p = rownav("replay", str(tmp_path / "nothing-here"), "--out", str(tmp_path / "c"))
     assert p.returncode == 2 and "no such file" in p.stderr
+
+
+def test_a_video_without_odometry_is_not_moved_on_the_navigators_commands(tmp_path):
+    """A camera weaving along a row (±8 cm, turning with it), recorded with no odometry: the
+    shadow robot stands still on its never-executed commands and the navigator knows its motion
+    is unknown, so it steers on the row it sees on every frame. (Integrating the commands, as
+    the replay once did, turned the expected row away: the row was taken on 75 % of these frames.)"""
+    import math
+
+    from navigator.offline.replay import replay
+    from navigator.robot.protocols import Pose2D
+    from navigator.robot.replay.recordings import open_recording
+    from navigator.robot.sim.field import load_field_config
+    from navigator.robot.sim.render import default_intrinsics
+    from navigator.robot.sim.world import SimWorld
+
+    world = SimWorld.create(
+        load_field_config(str(ROOT / "scripts" / "fields" / "long-rows.toml")), seed=4, intrinsics=default_intrinsics(320, 240)
+    )
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    f = world.field
+    for i in range(150):
+        t = i * 0.1
+        x = 0.5 + 0.3 * t
+        yaw = math.atan2(0.08 * 0.6 * math.cos(0.6 * t), 0.3)
+        world.robot.pose = Pose2D(x, float(f.row_y(1, x)) + 0.08 * math.sin(0.6 * t), yaw)
+        cv2.imwrite(str(folder / f"f{i:04d}.png"), cv2.cvtColor(world.render().rgb, cv2.COLOR_RGB2BGR))
+    states = []
+    res = replay(open_recording(folder, None, None, None, 10.0), tmp_path / "out", record=False, on_step=lambda s, _f: states.append(s))
+    s = res.summary
+    assert s["frames"] == 150 and s["row_found_pct"] >= 95 and s["row_accepted_pct"] >= 95, s
+    assert abs(s["row_found_pct"] - s["row_accepted_pct"]) <= 5
+    assert max(abs(st.cmd.w) for st in states) > 0.01  # the navigator did steer...
+    assert all(st.pose.x == st.pose.y == st.pose.yaw == 0.0 for st in states)  # ...and nothing moved on it

@@ -67,8 +67,14 @@ def test_loopback_configuration_and_its_overrides(monkeypatch):
     assert '<NetworkInterface name="lo"/>' in xml and "<AllowMulticast>false</AllowMulticast>" in xml
     assert '<Peer address="127.0.0.1"/>' in xml and "<ParticipantIndex>auto</ParticipantIndex>" in xml
     assert '<NetworkInterface name="eth7"/>' in dds.dds_config("eth7")
+    ignore = "<IgnoreTypeInformation>1.15</IgnoreTypeInformation>"  # Fast DDS's type objects: matched by name
+    assert ignore in xml and ignore in dds.dds_config("eth7")
     monkeypatch.setenv("CYCLONEDDS_URI", "file:///etc/cyclone.xml")
-    assert dds.dds_config() is None and dds.dds_config("eth7") is None  # as for every ROS 2 node
+    # the user's own configuration decides, as for every ROS 2 node, with the fragment after it
+    assert dds.dds_config() == dds.dds_config("eth7") == f"file:///etc/cyclone.xml,{dds.COMPATIBILITY_CONFIG}"
+    assert ignore in dds.COMPATIBILITY_CONFIG
+    monkeypatch.setenv("ROWNAV_KEEP_TYPE_INFORMATION", "1")
+    assert dds.dds_config() == "file:///etc/cyclone.xml"  # opted out
 
 
 # -- conversions ----------------------------------------------------------------------------------
@@ -254,11 +260,14 @@ def test_stale_frames_are_not_steered_on_and_silence_is_a_fault(bridge):
     frame = robot.camera.capture()
     assert frame.rgb.shape == (48, 64, 3) and frame.depth is None
     assert frame.intrinsics.width == 64  # a D435i's view at the frame's size, without CameraInfo or [intrinsics]
-    assert robot.link.health() == "odometry /odom: nothing received in 0.5 s"
+    assert robot.link.health() is None  # odometry never heard is waiting (discovery), not silent
+    assert robot.link.awaiting() == ["odometry /odom: no publisher found"]
     time.sleep(0.7)
     assert robot.link.health() == "camera /camera/color/image_raw silent for 0.5 s"
+    assert robot.link.awaiting() == ["camera /camera/color/image_raw: silent for 0.5 s", "odometry /odom: no publisher found"]
     names = {s["name"]: s for s in robot.link.sensors()}
-    assert names["color"]["ok"] is False and names["odom"]["age_s"] is None
+    assert names["color"]["ok"] is False and names["color"]["status"] == "silent" and names["color"]["publishers"] == 1
+    assert names["odom"]["age_s"] is None and names["odom"]["status"] == "waiting" and names["odom"]["publishers"] == 0
 
 
 def test_the_supervisor_sends_zero_when_its_own_dead_man_fires():
@@ -324,3 +333,18 @@ def test_the_simulated_robot_obeys_cmd_vel_and_its_watchdog_stops_it():
         stop.set()
         th.join(timeout=5)
         _ALIVE.append((node, cmd, odom))
+
+
+def test_a_stamped_command_carries_the_stamp_of_the_frame_it_answers():
+    """TwistStamped's stamp says which camera frame the command comes from (a robot computes the
+    latency from it); a command that answers no frame (a supervisor's stop) is stamped now."""
+    from navigator.robot.ros2.bridge import command_message
+    from navigator.robot.ros2.profile import Ros2Profile, Topics
+
+    topics = Topics().model_dump()
+    topics["cmd_vel"]["type"] = "geometry_msgs/msg/TwistStamped"
+    profile = Ros2Profile(name="t", topics=Topics(**topics))
+    m = command_message(profile, VelocityCommand(0.3, 0.1), frame_stamp=1234.5)
+    assert (m.header.stamp.sec, m.header.stamp.nanosec) == (1234, 500000000) and m.twist.linear.x == 0.3
+    now = command_message(profile, VelocityCommand.stop())
+    assert abs(now.header.stamp.sec + now.header.stamp.nanosec * 1e-9 - time.time()) < 1.0

@@ -375,8 +375,14 @@ function sensorLamps(s) {
       el.textContent = { camera_info: "info", ground_truth: "truth", color: "rgb" }[x.name] || x.name;
       box.appendChild(el);
     }
-    el.classList.toggle("on", !!x.ok);
-    el.title = `${x.topic}: ${fmt(x.rate_hz, 1)} Hz, ` + (x.age_s == null ? "nothing received" : `last ${fmt(1000 * x.age_s, 0)} ms ago`);
+    const status = x.status || (x.ok ? "ok" : "silent");  // waiting (discovery), ok, silent: three colours
+    el.classList.toggle("on", status === "ok");
+    el.classList.toggle("waiting", status === "waiting");
+    el.dataset.status = status;
+    const heard = x.age_s == null
+      ? (x.publishers ? "waiting: publisher found, no sample yet" : "waiting: no publisher found")
+      : `last ${fmt(1000 * x.age_s, 0)} ms ago${status === "silent" ? " (silent)" : ""}`;
+    el.title = `${x.topic}: ${fmt(x.rate_hz, 1)} Hz, ${heard}`;
   }
 }
 

@@ -80,6 +80,7 @@ class FieldNavigationConfig:
     start_heading_gate_deg: float = 10.0  # and is turned at most this much from the robot's heading
     row_prior_frames: int = 10  # frames of a new row after which its own line replaces the one the switch aimed at
     row_estimate_frames: int = 30  # frames in the running estimate of the row's direction
+    unknown_motion_frames: int = 3  # the same while nothing measures the robot's motion (a replayed video): the row as seen now
     orientation: OrientationConfig = field(default_factory=OrientationConfig)  # O_F around a row TSM did not choose
 
 
@@ -197,6 +198,16 @@ class FieldNavigator:
         starts over; a manoeuvre continues from its state."""
         self.following.on_resume(pose, in_row=not self.switching.active)
         self.follower.reset()
+
+    def motion_known(self, known: bool) -> None:
+        """Whether odometry measures the robot's motion. Without it (a video replayed: the pose
+        stands still) the row line is the row as the last few frames saw it, not an estimate in
+        an odometry frame the robot did not keep still in."""
+        c = self.config
+        if known:
+            self.following.row_line.remember(c.row_estimate_frames, c.row_prior_frames)
+        else:
+            self.following.row_line.remember(c.unknown_motion_frames, min(c.row_prior_frames, c.unknown_motion_frames))
 
     def _along(self, p: Pose2D, heading: float) -> float:
         if self.row_start is None:

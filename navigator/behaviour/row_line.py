@@ -67,6 +67,14 @@ class RowLineEstimate:
         self.samples = deque(maxlen=self.frames)
         self.prior = prior
 
+    def remember(self, frames: int, prior_frames: int) -> None:
+        """How many frames the estimate keeps and how long the prior holds: fewer while nothing
+        measures the robot's motion, as each sample is the row seen from a pose that stood still
+        while the robot did not."""
+        if (frames, prior_frames) != (self.frames, self.prior_frames):
+            self.frames, self.prior_frames = frames, prior_frames
+            self.samples = deque(self.samples, maxlen=frames)
+
     def restart_at(self, prior: RowPrior) -> None:
         """The robot was moved by hand: its line where it stands replaces the samples."""
         self.samples.clear()

@@ -54,7 +54,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
         )
     s = result.summary
     print(
-        f"rownav: {s['frames']} frames replayed at {s['fps']} fps: row found on {s['row_found_pct']} %, jitter {s['jitter_deg']}°, "
+        f"rownav: {s['frames']} frames replayed at {s['fps']} fps: row found on {s['row_found_pct']} %, "
+        f"steered on {s['row_accepted_pct']} %, jitter {s['jitter_deg']}°, "
         f"{s['eor_events']} EOR sightings; wrote {out / 'replay.csv'}, {out / 'summary.json'}"
         + ("" if args.no_record else f", {out / 'replay.rrd'}")
     )
@@ -95,7 +96,7 @@ def register_replay(data: Path, out: Path, summary: dict, source: str) -> str:
         "outcome": "replay",
         "cause": summary.get("error"),
         "duration_s": round(summary["frames"] / max(summary.get("fps") or 1, 1e-6), 1),
-        **{k: summary[k] for k in ("frames", "row_found_pct", "jitter_deg", "eor_events")},
+        **{k: summary[k] for k in ("frames", "row_found_pct", "row_accepted_pct", "jitter_deg", "eor_events")},
     }
     (folder / "run.json").write_text(json.dumps(meta, indent=1))
     return rid

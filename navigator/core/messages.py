@@ -195,6 +195,10 @@ class SensorMsg(_State):
     rate_hz: float
     age_s: float | None = Field(description="None: nothing received yet")
     ok: bool = Field(description="within its timeout (or not needed)")
+    status: Literal["waiting", "ok", "silent"] = Field(
+        "ok", description="waiting: never heard (no publisher found, or none of its samples yet); ok; silent: heard, then quiet"
+    )
+    publishers: int | None = Field(None, description="writers found on the topic (discovery)")
 
 
 class OperatorNotice(_State):

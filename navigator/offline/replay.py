@@ -2,8 +2,8 @@
 
 A replay steps the navigator once per recorded colour frame, on the recording's own clock,
 as fast as the CPU allows; nothing is driven. Odometry (and IMU) come from the bag when it
-has them; a video or a folder of images has none, so the navigator's own commands are
-integrated as if the robot had obeyed them. Every frame's row, EOR, turn vote and the
+has them; a video or a folder of images has none, and the navigator is told that the robot's
+motion is unknown (its commands were never carried out: nothing moves on them). Every frame's row, EOR, turn vote and the
 command the navigator would have sent go to ``replay.csv``; the run's recording to
 ``replay.rrd``; the figures to ``summary.json``.
 """
@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from navigator.core.messages import Start
+from navigator.core.messages import Mode, Start
 from navigator.robot.replay.recordings import RecordedFrame, Recording, ReplayError
 from navigator.robot.replay.shadow import shadow_robot
 from navigator.runtime.navigator import Navigator, NavigatorConfig
@@ -51,9 +51,14 @@ def _csv_row(state) -> dict:
     }
 
 
-def summarise(rows: list[dict], seconds: float) -> dict:
+def summarise(rows: list[dict], seconds: float, perceived: list[bool] | None = None, accepted: list[bool] | None = None) -> dict:
+    """The replay's figures: ``row_found_pct``, the frames where perception found a row (TSM on
+    the network's mask), and ``row_accepted_pct``, those where the navigator, following the row,
+    steered on it (``rows``: replay.csv's, the row it trusted)."""
     n = len(rows)
-    found = [r for r in rows if r["angle_deg"] != ""]
+    has_row = [r["angle_deg"] != "" for r in rows]
+    perceived = perceived if perceived is not None else has_row
+    accepted = accepted if accepted is not None else has_row
     jumps = [
         abs(float(b["angle_deg"]) - float(a["angle_deg"])) for a, b in zip(rows, rows[1:]) if a["angle_deg"] != "" and b["angle_deg"] != ""
     ]
@@ -64,7 +69,8 @@ def summarise(rows: list[dict], seconds: float) -> dict:
             votes[r["turn"]] += 1
     return {
         "frames": n,
-        "row_found_pct": round(100.0 * len(found) / n, 2) if n else 0.0,
+        "row_found_pct": round(100.0 * sum(perceived) / n, 2) if n else 0.0,
+        "row_accepted_pct": round(100.0 * sum(accepted) / n, 2) if n else 0.0,
         "jitter_deg": round(float(np.median(jumps)), 3) if jumps else None,
         "eor_events": eor_events,
         "turn_votes": votes,
@@ -113,6 +119,8 @@ def replay(
     recorder = RerunRecorder(out / "replay.rrd", recording_id=f"replay-{out.name}", body=robot.body) if record else None
     nav = Navigator(robot, config, detector=detector)
     result = ReplayResult({})
+    perceived: list[bool] = []  # perception found a row on the frame (whether or not the navigator took it)
+    accepted: list[bool] = []  # the navigator, running, steered on a row
     t0 = time.perf_counter()
     with open(out / "replay.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, CSV_COLUMNS)
@@ -120,6 +128,8 @@ def replay(
         try:
             for n, f in enumerate(recording.frames):
                 state = _play(nav, f, n)
+                perceived.append(nav.last_detection is not None and bool(nav.last_detection.line.found))
+                accepted.append(state.mode is Mode.AUTO and state.perception.row_found)
                 row = _csv_row(state)
                 w.writerow(row)
                 result.rows.append(row)
@@ -136,7 +146,7 @@ def replay(
                 recorder.close()
     seconds = time.perf_counter() - t0
     result.error = recording.error
-    result.summary = {**summarise(result.rows, seconds), "source": str(recording.path), "kind": recording.kind}
+    result.summary = {**summarise(result.rows, seconds, perceived, accepted), "source": str(recording.path), "kind": recording.kind}
     if result.error:
         result.summary["error"] = result.error
     (out / "summary.json").write_text(json.dumps(result.summary, indent=1))

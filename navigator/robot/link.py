@@ -46,6 +46,23 @@ class Link(Protocol):
         """Milliseconds from the stamp of the frame steered on to its command on the wire."""
         ...
 
+    def awaiting(self) -> list[str]:
+        """What a start must wait for, in words: the required inputs not heard (or silent) now."""
+        ...
+
+    @property
+    def start_grace_s(self) -> float:
+        """How long a start waits for them (discovery may take seconds) before it is refused."""
+        ...
+
+    def publish(self, state) -> None:
+        """Tell the robot's own tools the navigator's state (ROS 2: /diagnostics, the planned path)."""
+        ...
+
+    def estop_request(self) -> str | None:
+        """An e-stop asked for on the robot's side (a safety node, a button): its cause, once."""
+        ...
+
 
 class NullLink:
     """A robot with nothing beyond the protocols."""
@@ -72,4 +89,15 @@ class NullLink:
         return None
 
     def latency_ms(self) -> float | None:
+        return None
+
+    def awaiting(self) -> list[str]:
+        return []
+
+    start_grace_s = 0.0
+
+    def publish(self, state) -> None:
+        return None
+
+    def estop_request(self) -> str | None:
         return None

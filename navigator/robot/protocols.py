@@ -47,6 +47,7 @@ class OdometryReading:
     linear: float  # m/s measured by the wheels
     angular: float  # rad/s
     imu_yaw: float | None = None  # heading from an IMU, where fitted
+    motion_known: bool = True  # False: nothing measures how the robot moves (a replayed video): the pose stands still
 
 
 @dataclass(frozen=True)

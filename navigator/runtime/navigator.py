@@ -26,6 +26,7 @@ from navigator.core.events import Event, OperatorWarning
 from navigator.core.messages import (
     Command,
     CommandResult,
+    EStop,
     Mode,
     NavigatorState,
     OperatorNotice,
@@ -155,6 +156,8 @@ class Navigator:
         dt = cfg.period if self._last_step_t is None else max(1e-6, now - self._last_step_t)
         self._last_step_t = now
         self._check_health()
+        if (cause := r.link.estop_request()) is not None and self.mode is not Mode.ESTOP:
+            self.submit(EStop(source=cause))  # the robot's own safety (a node, a button): latched until the operator resets
         reading = r.odometry.read()
         pose = self.estimator.update(reading)
         auto = self.mode is Mode.AUTO and self.automation is not None
@@ -176,6 +179,7 @@ class Navigator:
         self.state = state
         if self.recorder is not None:
             self.recorder.log(state, sight.frame, sight.det)
+        r.link.publish(state)
         for fn in self._subscribers:
             fn(state)
         return state
@@ -199,6 +203,8 @@ class Navigator:
         if self.modes.resume_pending:
             self.automation.on_resume(pose)
             self.modes.resume_pending = False
+        if not reading.motion_known:
+            self.automation.motion_known(False)
         t0 = time.perf_counter()
         out = self.automation.step(dt, pose, sight.frame, sight.det)
         t_beh = (time.perf_counter() - t0) * 1000

@@ -3,12 +3,10 @@ nothing, and odometry from the recording."""
 
 from __future__ import annotations
 
-import math
-
 from navigator.core.clock import SimClock
 from navigator.core.geometry import CameraIntrinsics
 from navigator.robot.profile import RobotProfile
-from navigator.robot.protocols import CameraFrame, OdometryReading, Pose2D, VelocityCommand, wrap_angle
+from navigator.robot.protocols import CameraFrame, OdometryReading, Pose2D, VelocityCommand
 from navigator.robot.replay.recordings import RecordedFrame
 from navigator.robot.robot import Robot
 
@@ -53,30 +51,19 @@ class ShadowDrive:
 
 
 class ReplayOdometry:
-    """The recording's odometry where it has some; else the navigator's own commands
-    integrated, as if the robot had obeyed them."""
+    """The recording's odometry where it has some. Without (a video, a folder of images) nothing
+    measures the robot's motion: the reading says so and stands still. The navigator's own
+    commands were never carried out, so integrating them (as this once did) turned the expected
+    row away from the real one and the row was refused on two frames of three."""
 
     def __init__(self, camera: ReplayCamera, drive: ShadowDrive, clock: SimClock) -> None:
         self.camera, self.drive, self.clock = camera, drive, clock
-        self.pose = Pose2D(0.0, 0.0, 0.0)
-        self._t: float | None = None
 
     def read(self) -> OdometryReading:
         f = self.camera.frame
         if f is not None and f.odometry is not None:
             return f.odometry
-        now = self.clock.now()
-        c = self.drive.command
-        if self._t is not None:
-            dt = max(0.0, now - self._t)
-            mid = self.pose.yaw + 0.5 * c.angular * dt
-            self.pose = Pose2D(
-                self.pose.x + c.linear * math.cos(mid) * dt,
-                self.pose.y + c.linear * math.sin(mid) * dt,
-                wrap_angle(self.pose.yaw + c.angular * dt),
-            )
-        self._t = now
-        return OdometryReading(now, self.pose, c.linear, c.angular)
+        return OdometryReading(self.clock.now(), Pose2D(0.0, 0.0, 0.0), 0.0, 0.0, motion_known=False)
 
 
 def shadow_robot(profile: RobotProfile | None = None) -> Robot:

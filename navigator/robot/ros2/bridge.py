@@ -19,6 +19,7 @@ from navigator.robot.link import NullLink
 from navigator.robot.protocols import CameraFrame, OdometryReading, Pose2D, VelocityCommand
 from navigator.robot.robot import Robot
 from navigator.robot.ros2 import convert, dds, msgs
+from navigator.robot.ros2.outputs import RosOutputs
 from navigator.robot.ros2.profile import Ros2Profile
 
 # what a RealSense D435i's colour camera sees, for a robot with neither CameraInfo nor [intrinsics]
@@ -44,9 +45,10 @@ class Ros2Participant:
         for name in self.INPUTS:
             t = getattr(profile.topics, name)
             if t is not None:
-                self.readers[name] = dds.LatestReader(self.dp, t.topic, msgs.BY_ROS_NAME[t.type], t.qos.reliability, t.qos.depth)
+                self.readers[name] = dds.LatestReader(self.dp, t.topic, msgs.BY_ROS_NAME[t.type], t.qos.depth)
         c = profile.topics.cmd_vel
         self.cmd = dds.Writer(self.dp, c.topic, msgs.BY_ROS_NAME[c.type], c.qos.reliability, c.qos.depth)
+        self.outputs = RosOutputs(self.dp, profile.topics)
 
     def latest(self, name: str):
         r = self.readers.get(name)
@@ -57,32 +59,43 @@ class Ros2Participant:
         t = self.profile.timeouts
         return {"color": t.camera_s, "odom": t.odom_s, "depth": t.camera_s, "imu": t.imu_s}.get(name)
 
+    REQUIRED = (("color", "camera"), ("odom", "odometry"))  # a run cannot start or go on without them
+
+    def status(self, name: str, now: float | None = None) -> str:
+        """An input's state: ``waiting`` (never heard: no publisher found yet, or no sample from
+        it), ``ok``, or ``silent`` (heard, then quiet for longer than its timeout)."""
+        r, limit = self.readers[name], self._timeout(name)
+        age = r.age(time.monotonic() if now is None else now)
+        if age is None:
+            return "waiting"
+        return "ok" if limit is None or age <= limit else "silent"
+
     def silent(self) -> str | None:
-        """Why the robot cannot be driven: the camera or odometry quiet for longer than its
-        timeout (counted from the link's start until a first sample arrives)."""
+        """Why the robot cannot be driven: the camera or odometry, heard once, quiet for longer
+        than its timeout. Never heard is not silent: discovery may take seconds (``awaiting``)."""
         now = time.monotonic()
-        for name, label in (("color", "camera"), ("odom", "odometry")):
-            r, limit = self.readers[name], self._timeout(name)
-            age = r.age(now)
-            quiet = now - self.started if age is None else age
-            if quiet > limit:
-                return (
-                    f"{label} {r.ros_topic} silent for {limit:g} s"
-                    if age is not None
-                    else f"{label} {r.ros_topic}: nothing received in {limit:g} s"
-                )
+        for name, label in self.REQUIRED:
+            if self.status(name, now) == "silent":
+                return f"{label} {self.readers[name].ros_topic} silent for {self._timeout(name):g} s"
         return None
+
+    def awaiting(self) -> list[str]:
+        """The required inputs that are not ok now, in words: what a start waits for."""
+        now, out = time.monotonic(), []
+        for name, label in self.REQUIRED:
+            r, status = self.readers[name], self.status(name, now)
+            if status == "silent":
+                out.append(f"{label} {r.ros_topic}: silent for {self._timeout(name):g} s")
+            elif status == "waiting":
+                out.append(f"{label} {r.ros_topic}: " + ("publisher found, no sample yet" if r.publishers() else "no publisher found"))
+        return out
 
     def sensors(self) -> list[dict]:
         now = time.monotonic()
         out = []
         for name, r in self.readers.items():
-            age, limit = r.age(now), self._timeout(name)
-            ok = (
-                age is not None and (limit is None or age <= limit)
-                if name in ("color", "odom")
-                else (age is None or limit is None or age <= limit)
-            )
+            age, status = r.age(now), self.status(name, now)
+            ok = status == "ok" if name in ("color", "odom") else status != "silent"
             out.append(
                 {
                     "name": name,
@@ -90,6 +103,8 @@ class Ros2Participant:
                     "rate_hz": round(r.rate(now), 2),
                     "age_s": None if age is None else round(age, 3),
                     "ok": bool(ok),
+                    "status": status,
+                    "publishers": r.publishers(),
                 }
             )
         return out
@@ -260,7 +275,7 @@ class RosDrive:
         else:
             self._out = VelocityCommand.stop()  # disengaging: a stop is never ramped
             self._zeros_left -= 1
-        write_command(self.link.cmd, self.profile, self._out)
+        write_command(self.link.cmd, self.profile, self._out, self._latency_stamp if self._engaged else None)
         self._last_pub = now
         self.sent += 1
         if frame_stamp is not None:
@@ -269,16 +284,19 @@ class RosDrive:
             self.last_latency_ms = ms
 
 
-def command_message(profile: Ros2Profile, cmd: VelocityCommand):
+def command_message(profile: Ros2Profile, cmd: VelocityCommand, frame_stamp: float | None = None):
+    """A Twist, or a TwistStamped whose stamp is that of the camera frame the command answers
+    (so that a robot can tell which frame each command comes from, and its latency); a
+    command that answers no frame (a stop from the supervisor) is stamped now."""
     twist = msgs.Twist(linear=msgs.Vector3(x=cmd.linear), angular=msgs.Vector3(z=cmd.angular))
     if not profile.command_stamped:
         return twist
-    sec, ns = convert.stamp_parts(time.time())
+    sec, ns = convert.stamp_parts(time.time() if frame_stamp is None else frame_stamp)
     return msgs.TwistStamped(header=msgs.Header(stamp=msgs.Time(sec, ns), frame_id=profile.command_frame_id), twist=twist)
 
 
-def write_command(writer: dds.Writer, profile: Ros2Profile, cmd: VelocityCommand) -> None:
-    writer.write(command_message(profile, cmd))
+def write_command(writer: dds.Writer, profile: Ros2Profile, cmd: VelocityCommand, frame_stamp: float | None = None) -> None:
+    writer.write(command_message(profile, cmd, frame_stamp))
 
 
 class Ros2RobotLink(NullLink):
@@ -301,6 +319,13 @@ class Ros2RobotLink(NullLink):
     def health(self) -> str | None:
         return self.participant.silent()
 
+    def awaiting(self) -> list[str]:
+        return self.participant.awaiting()
+
+    @property
+    def start_grace_s(self) -> float:
+        return self.participant.profile.timeouts.discovery_s
+
     def sensors(self) -> list[dict] | None:
         return self.participant.sensors()
 
@@ -309,6 +334,12 @@ class Ros2RobotLink(NullLink):
 
     def latency_ms(self) -> float | None:
         return self.drive.last_latency_ms
+
+    def publish(self, state) -> None:
+        self.participant.outputs.publish(state)
+
+    def estop_request(self) -> str | None:
+        return self.participant.outputs.estop_request()
 
 
 def ros2_robot(profile: Ros2Profile, domain_id: int = 0, interface: str | None = None) -> tuple[Robot, Ros2Participant]:

@@ -2,9 +2,22 @@
 keep only the latest sample of their topic.
 
 By default DDS stays on this machine: interface ``lo``, multicast off, the one peer
-127.0.0.1, participant index auto. ``CYCLONEDDS_URI``, when set, overrides this, as it does
+127.0.0.1, participant index auto, and the participant announced every second: a node that
+starts later and discovers by multicast (Fast DDS's default), which ``lo`` does not carry,
+hears of rownav only from these announcements (Cyclone's default is every 30 s). ``CYCLONEDDS_URI``, when set, overrides this, as it does
 for every ROS 2 node on Cyclone; an interface name picks the robot's network instead (with
 Cyclone's default discovery on it).
+
+Every configuration, a user's own too, has Cyclone ignore the XTypes type information that
+Fast DDS (eProsima, vendor 1.15) sends: Cyclone rejects Fast DDS 3's type objects for every
+type with strings, sequences or arrays, and then matches none of a stock ROS 2 Kilted node's
+sensor topics; without them, readers and writers match by type name, as ROS 2 does. A user's
+``CYCLONEDDS_URI`` gets the fragment appended (Cyclone reads comma-separated sources in
+order); ``ROWNAV_KEEP_TYPE_INFORMATION=1`` leaves it out.
+
+Readers are best effort: a best-effort reader takes samples from reliable and best-effort
+writers alike (a reliable one only from reliable writers), and rownav wants each topic's
+newest sample only.
 """
 
 from __future__ import annotations
@@ -29,14 +42,22 @@ ROS_TOPIC_PREFIX = "rt"  # ROS 2 puts its topics under rt/ on DDS
 LOOPBACK_CONFIG = """<CycloneDDS xmlns="https://cdds.io/config"><Domain id="any">
 <General><Interfaces><NetworkInterface name="lo"/></Interfaces><AllowMulticast>false</AllowMulticast></General>
 <Discovery><ParticipantIndex>auto</ParticipantIndex><MaxAutoParticipantIndex>40</MaxAutoParticipantIndex>
-<Peers><Peer address="127.0.0.1"/></Peers></Discovery>
+<Peers><Peer address="127.0.0.1"/></Peers><SPDPInterval>1s</SPDPInterval></Discovery>
 <Internal><SocketReceiveBufferSize min="default" max="4MB"/></Internal>
+{compatibility}
 </Domain></CycloneDDS>"""
 
 INTERFACE_CONFIG = """<CycloneDDS xmlns="https://cdds.io/config"><Domain id="any">
 <General><Interfaces><NetworkInterface name="{name}"/></Interfaces></General>
 <Internal><SocketReceiveBufferSize min="default" max="4MB"/></Internal>
+{compatibility}
 </Domain></CycloneDDS>"""
+
+
+FASTDDS_VENDOR = "1.15"  # eProsima's vendor id: its type information is ignored
+COMPATIBILITY = f"<Compatibility><IgnoreTypeInformation>{FASTDDS_VENDOR}</IgnoreTypeInformation></Compatibility>"
+COMPATIBILITY_CONFIG = f'<CycloneDDS xmlns="https://cdds.io/config"><Domain id="any">{COMPATIBILITY}</Domain></CycloneDDS>'
+KEEP_TYPE_INFORMATION = "ROWNAV_KEEP_TYPE_INFORMATION"  # =1: a user's own configuration is used as it is
 
 
 def dds_topic_name(ros_topic: str) -> str:
@@ -44,13 +65,15 @@ def dds_topic_name(ros_topic: str) -> str:
     return f"{ROS_TOPIC_PREFIX}/{ros_topic.lstrip('/')}"
 
 
-def dds_config(interface: str | None = None) -> str | None:
-    """The Cyclone configuration to use, or None where ``CYCLONEDDS_URI`` decides."""
-    if os.environ.get("CYCLONEDDS_URI"):
-        return None
+def dds_config(interface: str | None = None) -> str:
+    """The Cyclone configuration to use: the user's ``CYCLONEDDS_URI`` with the compatibility
+    fragment after it (unless they opt out), else loopback or the named interface's."""
+    user = os.environ.get("CYCLONEDDS_URI")
+    if user:
+        return user if os.environ.get(KEEP_TYPE_INFORMATION) == "1" else f"{user},{COMPATIBILITY_CONFIG}"
     if interface and interface != "lo":
-        return INTERFACE_CONFIG.format(name=interface)
-    return LOOPBACK_CONFIG
+        return INTERFACE_CONFIG.format(name=interface, compatibility=COMPATIBILITY)
+    return LOOPBACK_CONFIG.format(compatibility=COMPATIBILITY)
 
 
 _domains: dict[int, Domain] = {}
@@ -59,9 +82,8 @@ _participants: list[DomainParticipant] = []
 
 def participant(domain_id: int = 0, interface: str | None = None) -> DomainParticipant:
     """A participant on ``domain_id``; the domain's configuration is set once per process."""
-    config = dds_config(interface)
-    if config is not None and domain_id not in _domains:
-        _domains[domain_id] = Domain(domain_id, config)
+    if domain_id not in _domains:
+        _domains[domain_id] = Domain(domain_id, dds_config(interface))
     dp = DomainParticipant(domain_id)
     if not _participants:
         atexit.register(close_all)
@@ -107,8 +129,9 @@ class LatestReader:
 
     RATE_WINDOW_S = 2.0
 
-    def __init__(self, dp: DomainParticipant, ros_topic: str, msg_type: type, reliability: str = "best_effort", depth: int = 1) -> None:
+    def __init__(self, dp: DomainParticipant, ros_topic: str, msg_type: type, depth: int = 1, on_samples=None) -> None:
         self.ros_topic = ros_topic
+        self.on_samples = on_samples  # called with every batch of good samples (on DDS's thread)
         self.msg_type = msg_type
         self._lock = threading.Lock()
         self._new = threading.Condition(self._lock)
@@ -117,7 +140,8 @@ class LatestReader:
         self.bad = 0
         self._arrivals: deque[float] = deque(maxlen=256)
         self.topic = Topic(dp, dds_topic_name(ros_topic), msg_type)
-        self.reader = DataReader(dp, self.topic, qos=qos(reliability, depth), listener=Listener(on_data_available=self._on_data))
+        # best effort: it takes from reliable and best-effort writers alike
+        self.reader = DataReader(dp, self.topic, qos=qos("best_effort", depth), listener=Listener(on_data_available=self._on_data))
 
     def _on_data(self, reader) -> None:
         try:
@@ -129,6 +153,8 @@ class LatestReader:
         if not good:
             return
         now = time.monotonic()
+        if self.on_samples is not None:
+            self.on_samples(good)
         with self._lock:
             self.latest = Sample(good[-1], now)
             self.count += len(good)
@@ -147,6 +173,13 @@ class LatestReader:
         if len(recent) < 2:
             return 0.0
         return (len(recent) - 1) / max(recent[-1] - recent[0], 1e-6)
+
+    def publishers(self) -> int:
+        """How many writers this reader has found on its topic (0 until discovery finds one)."""
+        try:
+            return len(self.reader.get_matched_publications())
+        except Exception:  # noqa: BLE001  a reader being deleted
+            return 0
 
     def age(self, now: float | None = None) -> float | None:
         now = time.monotonic() if now is None else now

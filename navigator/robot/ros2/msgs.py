@@ -139,6 +139,44 @@ class Imu(IdlStruct, typename="sensor_msgs::msg::dds_::Imu_"):
     linear_acceleration_covariance: array[float64, 9] = field(default_factory=lambda: [0.0] * 9)
 
 
+@dataclass
+class Bool(IdlStruct, typename="std_msgs::msg::dds_::Bool_"):
+    data: bool = False
+
+
+@dataclass
+class PoseStamped(IdlStruct, typename="geometry_msgs::msg::dds_::PoseStamped_"):
+    header: Header = field(default_factory=Header)
+    pose: Pose = field(default_factory=Pose)
+
+
+@dataclass
+class Path(IdlStruct, typename="nav_msgs::msg::dds_::Path_"):
+    header: Header = field(default_factory=Header)
+    poses: sequence[PoseStamped] = field(default_factory=list)
+
+
+@dataclass
+class KeyValue(IdlStruct, typename="diagnostic_msgs::msg::dds_::KeyValue_"):
+    key: str = ""
+    value: str = ""
+
+
+@dataclass
+class DiagnosticStatus(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticStatus_"):
+    level: uint8 = 0  # the .msg's byte: OK 0, WARN 1, ERROR 2, STALE 3
+    name: str = ""
+    message: str = ""
+    hardware_id: str = ""
+    values: sequence[KeyValue] = field(default_factory=list)
+
+
+@dataclass
+class DiagnosticArray(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticArray_"):
+    header: Header = field(default_factory=Header)
+    status: sequence[DiagnosticStatus] = field(default_factory=list)
+
+
 def _bytes_on_the_wire(cls: type, member: str = "data") -> None:
     """Read and write a ``sequence<uint8>`` member as ``bytes``: the same CDR (a length, then
     the octets) and the same type on the wire, without the IDL layer's one Python int per
@@ -161,4 +199,7 @@ BY_ROS_NAME: dict[str, type] = {
     "nav_msgs/msg/Odometry": Odometry,
     "geometry_msgs/msg/Twist": Twist,
     "geometry_msgs/msg/TwistStamped": TwistStamped,
+    "std_msgs/msg/Bool": Bool,
+    "nav_msgs/msg/Path": Path,
+    "diagnostic_msgs/msg/DiagnosticArray": DiagnosticArray,
 }

@@ -51,6 +51,10 @@ class Topics(Strict):
     imu: Topic | None = _topic("/imu/data", "sensor_msgs/msg/Imu")
     cmd_vel: Topic = _topic("/cmd_vel", "geometry_msgs/msg/Twist", "reliable", 10)
     ground_truth: Topic | None = None  # simulator only: the true pose, for the figures of a run
+    # rownav's own, so that a ROS user sees and stops it with their own tools
+    diagnostics: Topic | None = _topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "reliable", 10)
+    planned_path: Topic | None = _topic("/rownav/planned_path", "nav_msgs/msg/Path", "reliable", 1)
+    estop: Topic | None = _topic("/rownav/estop", "std_msgs/msg/Bool", "reliable", 10)  # true latches the e-stop
 
     @model_validator(mode="after")
     def _types(self) -> Topics:
@@ -62,6 +66,9 @@ class Topics(Strict):
             ("imu", self.imu, ("sensor_msgs/msg/Imu",)),
             ("cmd_vel", self.cmd_vel, COMMAND_TYPES),
             ("ground_truth", self.ground_truth, ("nav_msgs/msg/Odometry",)),
+            ("diagnostics", self.diagnostics, ("diagnostic_msgs/msg/DiagnosticArray",)),
+            ("planned_path", self.planned_path, ("nav_msgs/msg/Path",)),
+            ("estop", self.estop, ("std_msgs/msg/Bool",)),
         ]
         for name, t, allowed in checks:
             if t is not None and t.type not in allowed:
@@ -74,6 +81,7 @@ class Timeouts(Strict):
     odom_s: float = Field(0.5, gt=0, le=30)
     imu_s: float = Field(1.0, gt=0, le=30)  # an IMU gone quiet is not a fault: its heading is not used
     frame_max_age_s: float = Field(0.5, gt=0, le=30)  # an older frame (by its stamp) is not steered on
+    discovery_s: float = Field(5.0, gt=0, le=60)  # a start waits this long for the first sample of the camera and odometry
 
 
 class Ros2Profile(RobotProfile):

@@ -89,7 +89,7 @@ class SimRobotNode:
         self.color, self.depth, self.info = writer(t.color), writer(t.depth), writer(t.camera_info)
         self.odom, self.imu, self.truth = writer(t.odom), writer(t.imu), writer(t.ground_truth)
         c = t.cmd_vel
-        self.cmd = dds.LatestReader(self.dp, c.topic, msgs.BY_ROS_NAME[c.type], c.qos.reliability, c.qos.depth)
+        self.cmd = dds.LatestReader(self.dp, c.topic, msgs.BY_ROS_NAME[c.type], c.qos.depth)  # any writer's commands
         self.frames = 0
         self.commands_obeyed = 0
         self.watchdog_stops = 0

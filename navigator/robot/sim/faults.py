@@ -105,6 +105,19 @@ class FaultLink:
     def latency_ms(self) -> float | None:
         return self.inner.latency_ms()
 
+    def awaiting(self) -> list[str]:
+        return self.inner.awaiting()
+
+    @property
+    def start_grace_s(self) -> float:
+        return self.inner.start_grace_s
+
+    def publish(self, state) -> None:
+        self.inner.publish(state)
+
+    def estop_request(self) -> str | None:
+        return self.inner.estop_request()
+
 
 class FaultyCamera:
     def __init__(self, inner, faults: list[Fault], when: FaultClock) -> None:
