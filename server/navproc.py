@@ -88,6 +88,7 @@ class RunRecorder:
         self.events: list[dict] = []
         self.warnings: list[dict] = []
         self.interventions: list[dict] = []
+        self.alert_ids: set[int] = set()  # the alerts seen so far (their thumbnails written)
         self._last_event: str | None = None
         self._last_warning: str | None = None
         self.damaged: set | None = None  # plants crushed, where the simulator knows (set by the link)
@@ -132,12 +133,22 @@ class RunRecorder:
             self.warnings.append({"t": round(state.t, 2), "warning": state.warning})
             del self.warnings[:-EVENTS_KEPT]
         self._last_warning = state.warning
+        self._thumbnails(state, jpeg)
         if state.latency_ms is not None and state.frame is not None and state.frame != self._latency_frame:
             self.latencies.append(state.latency_ms)  # once per frame steered on
             self._latency_frame = state.frame
         if time.monotonic() - self._meta_written >= META_EVERY_S:  # the list shows a run under way growing
             self.store.write_meta(self.id, self.meta(outcome="running", rows_done=state.rows_done))
             self._meta_written = time.monotonic()
+
+    def _thumbnails(self, state, jpeg: bytes | None) -> None:
+        """The camera frame of each new alert, for the review page's list (``alerts/ID.jpg``)."""
+        for a in state.alerts:
+            if a.id not in self.alert_ids:
+                self.alert_ids.add(a.id)
+                if jpeg is not None:
+                    (self.folder / "alerts").mkdir(exist_ok=True)
+                    (self.folder / "alerts" / f"{a.id}.jpg").write_bytes(jpeg)
 
     def note_intervention(self, kind: str, by: str, t: float | None) -> None:
         """An operator's act on the run (takeover, release, pause, resume, e-stop, stop)."""
@@ -164,7 +175,7 @@ class RunRecorder:
             "rows_done": rows_done,
         }
 
-    def end(self, state) -> dict:
+    def end(self, state, alerts: list | None = None) -> dict:
         """The run's end: its outcome written at once (the recording is closed and the figures
         computed after, by ``with_figures``: a run cut off meanwhile still says how it ended)."""
         # a run that ends idle was stopped by someone (the cause says who); one still under way
@@ -183,7 +194,8 @@ class RunRecorder:
         if self.damaged is not None:
             extra["crop_damage"] = len(self.damaged) - self.damaged_before
         meta = self.meta(outcome=outcome, cause=cause, rows_done=state.rows_done, **extra)
-        meta.update(events=self.events, interventions=self.interventions, warnings=self.warnings)
+        alerts = [{**a, "thumbnail": (self.folder / "alerts" / f"{a['id']}.jpg").exists()} for a in alerts or []]
+        meta.update(events=self.events, interventions=self.interventions, warnings=self.warnings, alerts=alerts)
         self.store.write_meta(self.id, meta)
         return meta
 
@@ -262,6 +274,10 @@ class NavigatorLink:
         run.damaged_before = len(run.damaged) if run.damaged is not None else 0
         return run
 
+    def alert_records(self) -> list[dict]:
+        """Every alert of the run and what became of it."""
+        return [r.as_json() for r in self.nav.watch.board.records]
+
     def send(self, msg: dict) -> None:
         with self._send_lock:
             self.conn.send(msg)
@@ -272,7 +288,7 @@ class NavigatorLink:
         run, self.run = self.run, None
         if run is None:
             return
-        meta = run.end(state)
+        meta = run.end(state, self.alert_records())
 
         def figures() -> None:
             with contextlib.suppress(OSError, BrokenPipeError, EOFError):
@@ -291,7 +307,7 @@ class NavigatorLink:
             if msg.get("kind") == "shutdown":
                 nav = self.nav
                 if self.run is not None and nav.state is not None:
-                    meta = self.run.end(nav.state)  # the outcome now; the figures if there is time before the kill
+                    meta = self.run.end(nav.state, self.alert_records())  # the outcome now; the figures if there is time before the kill
                     self.run.with_figures(meta, nav.state)
                 self.stop.set()
                 return
@@ -448,6 +464,7 @@ async def _serve(conn, cfg: NavProcConfig) -> None:
             },
             "teleop_timeout_s": session.config.teleop_timeout,
             "start_grace_s": robot.link.start_grace_s,
+            "alerts": dataclasses.asdict(session.config.deviation),  # the deviation monitor's thresholds
         }
     )
     stop = asyncio.Event()

@@ -11,7 +11,7 @@ from pathlib import Path
 
 log = logging.getLogger("rownav.runs")
 
-RUN_LISTS = ("events", "interventions", "warnings")  # what a run's summary lists, left out of the runs list
+RUN_LISTS = ("events", "interventions", "warnings", "alerts")  # what a run's summary lists, left out of the runs list
 
 RUN_ID = re.compile(r"^[0-9A-Za-z][0-9A-Za-z_-]{0,63}$")
 

@@ -174,12 +174,14 @@ def test_a_middle_row_is_not_the_last():
     assert nav.switcher is not None and not nav.switcher.plan.finish
 
 
-def test_row_lost_without_an_end_fails_safely():
+def test_row_lost_without_an_end_stops_and_asks_for_help():
+    """A lost row is not the end of the run: the robot stops and the automation asks for help
+    (the navigator makes it a takeover request and holds)."""
     nav = make(initial_turn="left")
     drive(nav, 0.0, lambda x: detection(), 5)
     events: list[str] = []
     x, out = drive(nav, 0.5, lambda x: detection(found=False), 600, events)
-    assert out.cmd.linear == 0 and out.outcome is Outcome.FAILED and "row lost" in out.failure
+    assert out.cmd.linear == 0 and out.outcome is None and nav.status.help_needed.startswith("row lost")
     assert any("a gap?" in e for e in events)
     assert x - 0.5 == pytest.approx(nav.config.gap_travel, abs=0.4)  # drove on along the row first, then stopped
 
@@ -401,7 +403,7 @@ def test_a_gap_longer_than_the_gap_travel_is_driven_through_while_the_rows_besid
     # the same gap with nothing in view: the row is lost after the gap travel
     nav = make(initial_turn="left")
     _, out = drive(nav, 0.0, lambda x: detection(found=1.0 > x or x >= 6.0), 800)
-    assert out.outcome is Outcome.FAILED and "row lost" in out.failure
+    assert out.outcome is None and out.cmd.linear == 0 and nav.status.help_needed.startswith("row lost")
 
 
 def test_when_tsm_picks_a_neighbour_the_row_on_the_row_line_is_searched_in_the_mask():

@@ -184,7 +184,7 @@ def test_release_resumes_the_automation_from_where_it_paused():
     automation = nav.automation
     resumed = []
     original = automation.on_resume
-    automation.on_resume = lambda pose=None: (resumed.append(True), original(pose))
+    automation.on_resume = lambda pose=None, moved=False: (resumed.append(moved), original(pose, moved))[1]
     nav.submit(Takeover())
     nav.submit(Teleop(v=0.0, w=0.3))  # the operator turns the robot a little
     steps(nav, bot, 3)
@@ -192,7 +192,7 @@ def test_release_resumes_the_automation_from_where_it_paused():
     assert r.accepted and r.mode is Mode.AUTO
     s = steps(nav, bot, 3)
     assert nav.automation is automation and s.behaviour == "row_following" and s.cmd.v > 0
-    assert resumed == [True]  # row following picked the row up afresh, once
+    assert resumed == [True]  # row following picked the row up afresh, once, knowing the robot was driven by hand
 
 
 def test_release_without_an_automation_goes_idle():
@@ -226,18 +226,26 @@ def test_stop_ends_the_automation_with_a_cause():
     assert s.mode is Mode.IDLE and s.cause == "stopped by bob" and nav.automation is None and s.cmd.v == 0
 
 
-def test_a_fault_stops_the_robot_and_a_new_start_begins_afresh():
+def test_a_lost_row_holds_the_run_and_asks_the_operator():
+    """No row for longer than a gap is not a failure any more: the robot stops and holds, the run
+    stays alive with a takeover request, and goes on after the operator takes over and releases."""
     calls = {"n": 0}
 
     def det(rgb):
         calls["n"] += 1
-        return detection(found=calls["n"] < 5)
+        return detection(found=calls["n"] < 5 or calls["n"] > 420)
 
     nav, bot = make_nav(detector=det)
     nav.submit(Start())
     s = steps(nav, bot, 400)
-    assert s.mode is Mode.FAULT and "row lost" in s.cause and s.cmd.v == 0
-    assert nav.submit(Start()).accepted and nav.mode is Mode.AUTO
+    assert s.mode is Mode.PAUSED and s.cause.startswith("takeover requested: row lost") and s.cmd.v == 0
+    (alert,) = s.alerts
+    assert alert.kind.value == "row_lost" and alert.severity is Severity.TAKEOVER_REQUEST and alert.row == 1
+    assert nav.submit(Takeover(source="anna")).accepted and steps(nav, bot, 1).alerts == []  # acted on
+    assert nav.watch.board.records[0].resolution == "taken_over"
+    assert nav.submit(Release(source="anna")).accepted
+    s = steps(nav, bot, 30)
+    assert s.mode is Mode.AUTO and s.behaviour == "row_following" and s.cmd.v > 0  # the run went on
 
 
 def test_bad_frames_and_perception_errors_do_not_crash():

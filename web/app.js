@@ -1,6 +1,8 @@
 // rownav operator dashboard: live state over a WebSocket, the camera as MJPEG, controls over
 // the token-protected API. Plain ES module, no build step.
 import { drawTramlines } from "/web/fieldmap.js";
+import { initAlerts, shownLog, sound, update as showAlerts } from "/web/alerts.js";
+import { initGamepad, pad as gamepad } from "/web/gamepad.js";
 
 const $ = (id) => document.getElementById(id);
 const state = { last: null, field: null, track: [], timeline: [], plots: [], config: null, teleop: null, manualMine: false };
@@ -200,6 +202,7 @@ function update(s) {
   $("row-index").textContent = `${(s.row_index || 0) + 1}`;
   $("direction").textContent = s.direction ? `${s.direction}${s.direction_source ? " (" + s.direction_source + ")" : ""}` : "–";
   $("event").textContent = s.event || "";
+  showAlerts(s);
   const notice = s.notice;  // typed: its severity and message, never parsed from the text
   const warn = notice ? notice.message : "";
   $("warning").hidden = !warn; $("warning").textContent = warn ? `⚠ ${warn}` : ""; $("warning").title = warn;
@@ -456,5 +459,11 @@ async function boot() {
   setInterval(recordings, 10000);
   connect();
 }
-window.rownav = { state, update, cameraStale };  // for the browser console and the tests
+function toggleTakeover() {
+  const s = state.last;
+  if (s && s.mode === "manual" && lease()) { stopTeleop(); api("/api/release"); } else api("/api/takeover");
+}
+initAlerts({ api, takeover: () => api("/api/takeover") });
+initGamepad({ api, setTeleop, beginTeleop, stopTeleop, toggleTakeover });
+window.rownav = { state, update, cameraStale, sound, gamepad, shownLog };  // for the browser console and the tests
 boot();

@@ -19,6 +19,7 @@ function figures(r) {
     ["crop damage", r.crop_damage != null ? `${r.crop_damage} plants` : null],
     ["command latency", r.latency_median_ms != null ? `${r.latency_median_ms} ms median, ${r.latency_p95_ms} ms p95` : null],
     ["interventions", (r.interventions || []).length],
+    ["alerts", (r.alerts || []).length],
   ];
   const tb = $("figures").querySelector("tbody"); tb.replaceChildren();
   for (const [k, v] of rows) { const tr = document.createElement("tr"); const th = document.createElement("th"); th.textContent = k; tr.appendChild(th); cell(tr, v); tb.appendChild(tr); }
@@ -36,6 +37,34 @@ function interventions(r) {
   const ul = $("warnings"); ul.replaceChildren();
   for (const w of r.warnings || []) { const li = document.createElement("li"); li.className = "seek"; li.textContent = `${w.t.toFixed(1)} s · ${w.warning}`; li.addEventListener("click", () => seek(w.t)); ul.appendChild(li); }
   if (!(r.warnings || []).length) ul.appendChild(text(document.createElement("li"), "none"));
+}
+
+function alerts(r) {
+  // every alert of the run with its frame, what became of it, and links to its moment
+  const ul = $("alerts"); ul.replaceChildren();
+  for (const a of r.alerts || []) {
+    const li = document.createElement("li"); li.className = `alert-item seek sev-${a.severity}`; li.dataset.id = String(a.id);
+    if (a.thumbnail) {
+      const img = document.createElement("img"); img.alt = `camera at alert ${a.id}`; img.loading = "lazy";
+      img.src = `/api/runs/${encodeURIComponent(r.id)}/alerts/${a.id}.jpg`; li.appendChild(img);
+    }
+    const body = document.createElement("div");
+    const head = document.createElement("b"); head.textContent = `${a.t.toFixed(1)} s · ${a.severity.replace("_", " ")} · ${a.kind.replace("_", " ")}`;
+    const cause = document.createElement("div"); cause.textContent = a.cause;
+    const end = document.createElement("div"); end.className = "muted";
+    end.textContent = `row ${a.row}${a.fsm_state ? `, switch ${a.fsm_state}` : ""} · ${a.resolution ? a.resolution.replace("_", " ") : "open"}${a.resolved_t != null ? ` at ${a.resolved_t.toFixed(1)} s` : ""}`;
+    body.append(head, cause, end);
+    if (view.rerunBase && r.rrd) {
+      const link = document.createElement("a"); link.className = "seek-rerun"; link.target = "_blank"; link.rel = "noopener";
+      link.href = `${view.rerunBase}?url=${encodeURIComponent(`${location.origin}${r.rrd}#when=sim_time@${a.t.toFixed(2)}s`)}`;
+      link.textContent = "seek in rerun"; link.addEventListener("click", (e) => e.stopPropagation());
+      body.appendChild(link);
+    }
+    li.appendChild(body);
+    li.addEventListener("click", () => seek(a.t));
+    ul.appendChild(li);
+  }
+  if (!(r.alerts || []).length) ul.appendChild(text(document.createElement("li"), "none"));
 }
 
 function events(r) {
@@ -141,12 +170,13 @@ async function boot() {
     try {
       const cfg = await (await fetch("/api/config")).json();
       if (cfg.rerun_viewer_url) {
+        view.rerunBase = cfg.rerun_viewer_url;
         $("rerun-open").href = `${cfg.rerun_viewer_url}?url=${encodeURIComponent(location.origin + run.rrd)}`;
         $("rerun-open").hidden = false;
       }
     } catch (e) { /* the viewer link is optional */ }
   }
-  figures(run); interventions(run); events(run); drawMap(); drawPlots();
+  figures(run); interventions(run); alerts(run); events(run); drawMap(); drawPlots();
   document.body.dataset.ready = "1";
 }
 boot();

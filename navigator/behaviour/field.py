@@ -20,15 +20,17 @@ user-given direction and row count override O_F's.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from enum import Enum
 from typing import Protocol
 
 import numpy as np
 
+from navigator.behaviour.deviation import DeviationSignals
 from navigator.behaviour.following import RowFollowing
 from navigator.behaviour.row_line import RowPrior
-from navigator.behaviour.switch.machine import RowSwitcher, planned_path
+from navigator.behaviour.switch.machine import RowSwitcher, fit_state, planned_path
 from navigator.behaviour.switch.plan import RowSwitchConfig, SwitchPlan
 from navigator.behaviour.switch.supervisor import Senses, SwitchSupervisor
 from navigator.behaviour.views import GroundView, RowView
@@ -110,6 +112,10 @@ class FieldStatus:
     view: RowView | None = None  # this step's trusted row (None: no frame or no row)
     lateral_m: float | None = None  # camera-based cross-track estimate: robot left of the row positive
     heading_error_deg: float | None = None
+    along: float | None = None  # m driven into the row being followed (odometry)
+    eor_along: float | None = None  # where this frame saw the row's end, along the row
+    steer_saturated: bool = False  # the row follower's steering at its limit
+    help_needed: str | None = None  # the automation holds and asks the operator (a row lost)
 
 
 @dataclass(frozen=True)
@@ -192,12 +198,25 @@ class FieldNavigator:
         if start is not None:
             self.row_start = start
 
-    def on_resume(self, pose: Pose2D | None = None) -> None:
-        """After a takeover the robot may have moved: row following picks the row up afresh
-        (the row line is where the operator left the robot, as at a start) and the EOR vote
-        starts over; a manoeuvre continues from its state."""
+    def on_resume(self, pose: Pose2D | None = None, moved: bool = False) -> list[Event]:
+        """After a pause or a takeover: row following picks the row up afresh (the row line is
+        where the robot stands, as at a start) and the EOR vote starts over. A manoeuvre goes on
+        from its state after a plain resume; after the operator drove the robot (``moved``), from
+        the state that fits where they left it, or, where none does, the run asks them to put the
+        robot in a row (``help_needed``)."""
+        events: list[Event] = []
+        self.status.help_needed = None
+        sw = self.switcher
+        if moved and sw is not None and pose is not None:
+            fit = fit_state(sw, pose)
+            if fit is None:
+                self.status.help_needed = "the robot is neither in a row nor on the headland manoeuvre's path: put it in a row"
+            else:
+                events.append(Event(f"row switch goes on from {fit.value}: where the operator left the robot"))
+                sw.resume_at(fit, pose)
         self.following.on_resume(pose, in_row=not self.switching.active)
         self.follower.reset()
+        return events
 
     def motion_known(self, known: bool) -> None:
         """Whether odometry measures the robot's motion. Without it (a video replayed: the pose
@@ -208,6 +227,9 @@ class FieldNavigator:
             self.following.row_line.remember(c.row_estimate_frames, c.row_prior_frames)
         else:
             self.following.row_line.remember(c.unknown_motion_frames, min(c.row_prior_frames, c.unknown_motion_frames))
+
+    def deviation_signals(self, t: float, det: Detection | None) -> DeviationSignals:
+        return deviation_signals(self, t, det)
 
     def _along(self, p: Pose2D, heading: float) -> float:
         if self.row_start is None:
@@ -237,6 +259,9 @@ class FieldNavigator:
         step = self.following.step(dt, pose, frame, det, self.row_start, self.row_length)
         if step.failure is not None:
             return self._fail(step.failure, step.events)
+        st.help_needed = step.lost
+        if step.lost is not None:  # the run holds and asks its operator; it goes on after a takeover or a resume
+            return self._output(VelocityCommand.stop(), True, step.events)
         if step.end is not None:
             end = step.end
             return self._start_switch(pose, frame, det, end.view, end.along, end.heading, end.line, step.events)
@@ -357,3 +382,42 @@ class FieldNavigator:
         self.outcome, self.failure = Outcome.FAILED, cause
         self.status.behaviour = Behaviour.FAILED
         return self._output(VelocityCommand.stop(), False, [*events, Failure(cause)])
+
+
+def in_row(nav: FieldNavigator) -> bool:
+    """The robot is in a row: following it, or leaving it while its end is still ahead."""
+    st, sw = nav.status, nav.switcher
+    if st.help_needed is not None:
+        return False
+    return st.behaviour is Behaviour.ROW_FOLLOWING or (sw is not None and sw.needs.row_end)
+
+
+def deviation_signals(nav: FieldNavigator, t: float, det: Detection | None) -> DeviationSignals:
+    """What this step tells the deviation monitor: the row seen against the robot, the
+    steering, the row's support in the mask and where its end was seen (the robot's motion is
+    the navigator's to add)."""
+    st = nav.status
+    view = st.view
+    support = None
+    if det is not None and det.mask is not None and view is not None and view.mask_line is not None:
+        support = det.support(view.mask_line)
+    rows: list[tuple[float, float]] = []
+    if st.lateral_m is not None and st.heading_error_deg is not None:
+        rows.append((st.lateral_m, st.heading_error_deg))
+    if det is not None and det.line.found:  # TSM's row as seen, whether or not it is taken for the followed one
+        seen = nav.ground.row_pose(RowView(det.line, det.mask_line, det.eor_y, "tsm", det.width, det.height))
+        if seen is not None:
+            rows.append((seen.lateral_offset, math.degrees(seen.heading_error)))
+    return DeviationSignals(
+        t=t,
+        in_row=in_row(nav),
+        along=st.along,
+        lateral_m=st.lateral_m,
+        heading_deg=st.heading_error_deg,
+        rows_seen=tuple(rows),
+        steering_saturated=st.steer_saturated,
+        row_spacing=nav.row_spacing,
+        support=support,
+        eor_along=st.eor_along,
+        speed=nav.config.follow.speed,
+    )

@@ -36,6 +36,7 @@ class FollowStep:
     events: list[Event] = field(default_factory=list)
     end: RowEnd | None = None
     failure: str | None = None
+    lost: str | None = None  # the row is lost (no row for longer than a gap): the operator is asked, the run holds
 
 
 class RowFollowing:
@@ -146,11 +147,13 @@ class RowFollowing:
         if det is not None:
             self.eor.add(None if dist is None else along + dist)
         st.eor_distance = dist
+        st.along, st.eor_along = along, (along + dist if dist is not None else None)
         verdict = self.eor.verdict(along, row_length)
         events.extend(verdict.events)
         st.eor_doubted = verdict.doubted
         out = self.follower.update(view.line if view is not None else None, dt, c.doubt_speed if verdict.doubted else None)
         st.follow_status = out.status
+        st.steer_saturated = abs(out.cmd.angular) >= self.follower.config.pid.limit - 1e-9
         if verdict.end is not None and verdict.end - along <= c.eor_trigger:
             return FollowStep(out.cmd, events, RowEnd(verdict.end, heading, line, view))
         if out.status == "tracking":
@@ -164,7 +167,7 @@ class RowFollowing:
         if prior_line is not None and out.status in ("slowing", "lost"):
             return self._through_gap(pose, along, prior_line, row_length, events)
         if out.status == "lost":
-            return FollowStep(VelocityCommand.stop(), events, failure=f"row lost at {along:.1f} m into row {st.row_index + 1}")
+            return FollowStep(VelocityCommand.stop(), events, lost=f"row lost at {along:.1f} m into row {st.row_index + 1}")
         return FollowStep(out.cmd, events)
 
     def _through_gap(self, pose: Pose2D, along: float, line: Line2D, row_length: float | None, events: list[Event]) -> FollowStep:
@@ -179,8 +182,8 @@ class RowFollowing:
             return FollowStep(VelocityCommand.stop(), events, RowEnd(row_length, line.heading, line, None))
         if gap.within_reach:
             return FollowStep(self._hold(pose, line, c.doubt_speed), events)
-        failure = f"row lost: no row in view for {gap.driven:.1f} m, {along:.1f} m into row {row}"
-        return FollowStep(VelocityCommand.stop(), events, failure=failure)
+        lost = f"row lost: no row in view for {gap.driven:.1f} m, {along:.1f} m into row {row}"
+        return FollowStep(VelocityCommand.stop(), events, lost=lost)
 
     def _hold(self, pose: Pose2D, line: Line2D, v: float) -> VelocityCommand:
         sc = self.config.switch

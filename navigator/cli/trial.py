@@ -38,6 +38,13 @@ def cmd_trial(args: argparse.Namespace) -> int:
     if args.jobs is not None and args.jobs < 1:
         raise UsageError("--jobs must be at least 1")
     out = output_folder(args.out, "--out")
+    if args.disturb:
+        from navigator.robot.sim.disturb import DisturbSpecError, parse_disturbances
+
+        try:
+            parse_disturbances(args.disturb)
+        except DisturbSpecError as exc:
+            raise UsageError(str(exc)) from exc
     opts = TrialOptions(
         field=args.field,
         seed=args.seed,
@@ -50,6 +57,8 @@ def cmd_trial(args: argparse.Namespace) -> int:
         record=not args.no_record,
         jobs=args.jobs,
         look=args.look,
+        disturb=tuple(args.disturb or ()),
+        operator=args.operator,
     )
     try:
         result = run_trial(opts)
@@ -85,6 +94,15 @@ def add_parser(sub) -> None:
     tr.add_argument("--fps", type=float, default=10.0, help="camera frames (navigator steps) per second (default 10)")
     tr.add_argument("--jobs", type=int, default=None, help="parallel processes (default: one per core)")
     tr.add_argument("--no-record", action="store_true", help="write no rerun recordings")
+    tr.add_argument(
+        "--disturb",
+        action="append",
+        metavar="SPEC",
+        default=None,
+        help="disturb the robot or its field: KIND@START+DURATION[:MAGNITUDE] seconds after the start, repeatable; kinds: push (cm), "
+        "slip (share), yaw (deg), occlude (%%), weeds (m), gap (m), kink (cm)",
+    )
+    tr.add_argument("--operator", choices=["auto"], default=None, help="auto: a simulated operator answers the takeover requests")
     tr.set_defaults(func=cmd_trial)
 
 

@@ -33,6 +33,11 @@ class OperatorWarning(Event):
 
 
 @dataclass(frozen=True)
+class ReentryDoubt(Event):
+    """In re-entry, the row in view is not where the next row was expected (the switch drives on towards it)."""
+
+
+@dataclass(frozen=True)
 class RowDone(Event):
     row_index: int  # 0-based row just covered
 

@@ -69,6 +69,21 @@ class Severity(str, Enum):
     TAKEOVER_REQUEST = "takeover_request"
 
 
+class AlertKind(str, Enum):
+    """What a deviation alert is about (``navigator.behaviour.deviation``)."""
+
+    OFF_ROW = "off_row"  # the robot well off its row, or turned from it
+    STEERING = "steering"  # the steering at its limit for a while
+    LINE_JUMP = "line_jump"  # the followed line jumped by a share of the row spacing (a neighbour?)
+    WEAK_ROW = "weak_row"  # the row barely in the mask
+    WHEEL_ON_ROW = "wheel_on_row"  # a wheel's track will cross the row seen ahead
+    STUCK = "stuck"  # driven, yet the wheels do not turn
+    SLIP = "slip"  # odometry and the IMU, or odometry and the camera, disagree
+    ROW_LOST = "row_lost"  # no row for longer than a gap: the operator is asked
+    ROW_END = "row_end"  # the row's end, or the rows beside the last one, need a look
+    REENTRY = "reentry"  # the next row not where the switch expected it
+
+
 class _Cmd(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
     source: str = "operator"  # who sent it (shown in events; the navigator does not care)
@@ -124,7 +139,16 @@ class EStopReset(_Cmd):
     type: Literal["estop_reset"] = "estop_reset"
 
 
-Command = Annotated[Start | Stop | Pause | Resume | Takeover | Release | Teleop | EStop | EStopReset, Field(discriminator="type")]
+class Acknowledge(_Cmd):
+    """The operator has seen a warning: it stops calling (it stays listed until its cause clears)."""
+
+    type: Literal["ack"] = "ack"
+    alert: int
+
+
+Command = Annotated[
+    Start | Stop | Pause | Resume | Takeover | Release | Teleop | EStop | EStopReset | Acknowledge, Field(discriminator="type")
+]
 _command_adapter: TypeAdapter = TypeAdapter(Command)
 
 
@@ -209,6 +233,21 @@ class OperatorNotice(_State):
     t: float = Field(description="robot time it was raised")
 
 
+class AlertMsg(_State):
+    """An alert to the operator: what, how severe, why in words, and where the robot was."""
+
+    id: int = Field(description="the alert's number in this run")
+    kind: AlertKind
+    severity: Severity
+    cause: str = Field(description="why, in words")
+    t: float = Field(description="robot time it was raised")
+    pose: PoseMsg = Field(description="the estimated pose then")
+    row: int = Field(description="1-based row then")
+    fsm_state: str | None = Field(None, description="the switch state then (A..G), if switching")
+    frame: int | None = Field(None, description="the camera frame it was raised on")
+    acknowledged: bool = False
+
+
 class NavigatorState(_State):
     """One step of the navigator, everything an operator's screen shows."""
 
@@ -242,3 +281,4 @@ class NavigatorState(_State):
     )
     fault_sensor: Sensor | None = Field(None, description="which sensor that is")
     notice: OperatorNotice | None = Field(None, description="the warning above, typed: its severity and message")
+    alerts: list[AlertMsg] = Field(default_factory=list, description="the alerts active now, most severe first")

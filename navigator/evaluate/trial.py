@@ -40,7 +40,7 @@ class CornerRecord:
     wall_seconds: float
     crop_damage: int
     damaged_plants: list[dict]
-    interventions: int  # always 0 in a trial: no operator
+    interventions: int  # the simulated operator's takeovers (0 without one)
     rrd: str | None
     rrd_bytes: int | None
     log: dict[str, list]
@@ -50,6 +50,17 @@ class CornerRecord:
     events: list[str]
     event_times: list[float]
     warnings: list[str] = field(default_factory=list)
+    alerts: list[dict] = field(default_factory=list)  # every alert and its resolution
+    takeovers: int = 0
+    damage_unalerted: int = 0  # plants damaged with no warning or takeover request in the 2 s before
+
+    def alert_counts(self) -> dict[str, dict[str, int]]:
+        out: dict[str, dict[str, int]] = {}
+        for a in self.alerts:
+            for sev in [a["severity"], *(h["severity"] for h in a.get("history", []) if "severity" in h)]:
+                by = out.setdefault(a["kind"], {})
+                by[sev] = by.get(sev, 0) + 1
+        return out
 
     def as_json(self) -> dict:
         return {f.name: getattr(self, f.name) for f in fields(self) if f.name != "log"}
@@ -202,12 +213,25 @@ def summarise(cfg, opts, records: list[CornerRecord], evals: list[CornerEvaluati
         "wall_seconds": wall,
         "outcomes": {r.corner: {"outcome": r.outcome, "cause": r.cause} for r in records},
         "warnings": {r.corner: r.warnings for r in records if r.warnings},
+        "alerts": _alert_counts(records),
+        "takeovers": sum(r.takeovers for r in records),
+        "damage_unalerted": sum(r.damage_unalerted for r in records),
         "transitions": table,
         "failures": _failures(records, evals),
         "recordings": [r.rrd for r in records if r.rrd],
         "paper": PAPER,
         "options": {k: (list(v) if isinstance(v, tuple) else (str(v) if isinstance(v, Path) else v)) for k, v in asdict(opts).items()},
     }
+
+
+def _alert_counts(records: list[CornerRecord]) -> dict[str, dict[str, int]]:
+    """Alerts of every corner by kind and severity (an escalation counts at each severity it reached)."""
+    out: dict[str, dict[str, int]] = {}
+    for r in records:
+        for kind, by in r.alert_counts().items():
+            for sev, n in by.items():
+                out.setdefault(kind, {})[sev] = out.get(kind, {}).get(sev, 0) + n
+    return out
 
 
 def json_default(o):

@@ -21,6 +21,7 @@ from pathlib import Path
 from navigator.core.events import OperatorWarning
 from navigator.core.messages import SWITCH_POSITIONS, Behaviour, Mode, NavigatorState, RowSwitchState, Start
 from navigator.evaluate.trial import CornerRecord, evaluate_corner, json_default, new_track_log, summarise
+from navigator.offline.operator import damage_unalerted
 from navigator.robot.sim.world import CORNERS, corner_start
 from navigator.runtime.session import sim_session
 
@@ -49,6 +50,9 @@ class TrialOptions:
     jobs: int | None = None
     max_sim_time: float | None = None
     look: str = "stylised"  # the renderer's look: stylised, or real (photo-textured)
+    disturb: tuple[str, ...] = ()  # --disturb specs (navigator.robot.sim.disturb)
+    operator: str | None = None  # "auto": a simulated operator answers the takeover requests
+    alerts_act: bool = True  # False: alerts recorded, the robot left alone (a benchmark of the monitor)
 
 
 def check_fit(cfg, robot=None) -> None:
@@ -79,8 +83,9 @@ class CornerWatch:
     """Watches a corner's states: the true track, and each switch with the pose at which the
     robot reached each of the paper's positions (leaving state X means position X reached)."""
 
-    def __init__(self, corner: str, rows: int) -> None:
+    def __init__(self, corner: str, rows: int, held_ends: bool = True) -> None:
         self.corner, self.rows = corner, rows
+        self.held_ends = held_ends  # a takeover request with nobody to answer it ends the corner
         self.log = new_track_log("ex", "ey", "eyaw")
         self.switches: list[dict] = []
         self._current: dict | None = None
@@ -102,7 +107,8 @@ class CornerWatch:
             wall = time.perf_counter() - self._wall0
             print(f"{self.corner}: row {s.rows_done}/{self.rows} done at {s.t:.0f} s sim, {wall:.0f} s wall", file=sys.stderr, flush=True)
         self._prev_fsm, self._prev_behaviour = s.fsm_state, s.behaviour
-        return s.mode in (Mode.DONE, Mode.FAULT, Mode.IDLE, Mode.ESTOP)
+        held = self.held_ends and s.mode is Mode.PAUSED and any(a.severity.value == "takeover_request" for a in s.alerts)
+        return s.mode in (Mode.DONE, Mode.FAULT, Mode.IDLE, Mode.ESTOP) or held
 
     def _watch_switch(self, s: NavigatorState, pose: tuple[float, float, float]) -> None:
         switching, prev = Behaviour.ROW_SWITCHING, self._prev_fsm
@@ -140,17 +146,36 @@ def run_corner(opts: TrialOptions, corner: str) -> CornerRecord:
         opts.field, opts.seed, corner, opts.camera, opts.fps, opts.direction, opts.rows, recorder=recorder if rrd else None, look=opts.look
     )
     nav, world, cfg = session.navigator, session.world, session.field.config
-    watch = CornerWatch(corner, len(cfg.sown()))
+    if not opts.alerts_act:
+        nav.watch.act = False
+    if opts.disturb:
+        from navigator.robot.sim.disturb import parse_disturbances, with_disturbances
+
+        with_disturbances(nav.robot, world, parse_disturbances(list(opts.disturb)))
+    operator = None
+    if opts.operator == "auto":
+        from navigator.offline.operator import SimOperator
+
+        operator = SimOperator(nav, world)
+    watch = CornerWatch(corner, len(cfg.sown()), held_ends=operator is None)
     max_t = opts.max_sim_time or cfg.rows * (cfg.row_length / 0.3 * 2.0 + 60.0) + 60.0
     wall0 = time.perf_counter()
     nav.submit(Start(source="trial"))
-    final = nav.run_lockstep(max_t, watch)
+
+    def until(state) -> bool:
+        if operator is not None:
+            operator(state)
+        return watch(state)
+
+    final = nav.run_lockstep(max_t, until)
     wall = time.perf_counter() - wall0
     if nav.recorder is not None:
         nav.recorder.close()
     ended = final.mode in (Mode.DONE, Mode.FAULT)
-    outcome = final.mode.value if ended else "timeout"
-    cause = final.cause if ended else f"not finished after {max_t:.0f} s of robot time"
+    held = final.mode is Mode.PAUSED and any(a.severity.value == "takeover_request" for a in final.alerts)
+    outcome = final.mode.value if ended else ("held" if held else "timeout")
+    cause = final.cause if ended or held else f"not finished after {max_t:.0f} s of robot time"
+    nav.watch.board.end(final.t)
     print(f"{corner}: {outcome} ({cause}) after {final.t:.0f} s sim, {wall:.0f} s wall", file=sys.stderr, flush=True)
     switch_cfg = session.config.navigation.switch
     return CornerRecord(
@@ -161,7 +186,7 @@ def run_corner(opts: TrialOptions, corner: str) -> CornerRecord:
         wall_seconds=wall,
         crop_damage=len(world.damaged),
         damaged_plants=[{"row": int(i), "x": round(float(world.field.plant_x[i, j]), 3)} for i, j in sorted(world.damaged)],
-        interventions=0,
+        interventions=operator.takeovers if operator is not None else 0,
         rrd=str(rrd) if rrd else None,
         rrd_bytes=rrd.stat().st_size if rrd and rrd.exists() else None,
         log=watch.log,
@@ -171,6 +196,9 @@ def run_corner(opts: TrialOptions, corner: str) -> CornerRecord:
         events=[e.text for _, e in nav.events],
         event_times=[float(t) for t, _ in nav.events],
         warnings=[e.text for _, e in nav.events if isinstance(e, OperatorWarning)],
+        alerts=[r.as_json() for r in nav.watch.board.records],
+        takeovers=operator.takeovers if operator is not None else 0,
+        damage_unalerted=damage_unalerted(world.damage_times, nav.watch.board.records, manual=operator.manual if operator else None),
     )
 
 

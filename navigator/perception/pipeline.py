@@ -131,6 +131,26 @@ class Detection:
         key = ("reentry", mask_line, eor_y, side)
         return self._answer(key, lambda: reentry_point(self.prepared, mask_line, self.y_to_mask(eor_y), side, depth, intrinsics))
 
+    def support(self, mask_line: RowLine, start: float = 0.35, halfwidth: int = 2, level: float = 0.5) -> float | None:
+        """The row's support in the mask: the share of the line's image rows, from ``start`` of the
+        height down, on which the mask shows the row within ``halfwidth`` pixels of it."""
+        if self.mask is None or not mask_line.found:
+            return None
+
+        def share() -> float:
+            m = self.mask
+            h, w = m.shape[:2]
+            ys = np.arange(int(start * h), h)
+            xs = np.rint(mask_line.top_x + (mask_line.bottom_x - mask_line.top_x) * ys / max(h - 1, 1)).astype(int)
+            cols = np.clip(xs[:, None] + np.arange(-halfwidth, halfwidth + 1)[None, :], 0, w - 1)
+            vals = m[ys[:, None], cols].max(axis=1).astype(np.float32)
+            if m.dtype == np.uint8:
+                vals /= 255.0
+            inside = (xs >= 0) & (xs < w)
+            return float(np.mean(vals[inside] >= level)) if inside.any() else 0.0
+
+        return self._answer(("support", mask_line), share)
+
     def csv_row(self, image: str) -> dict[str, str]:
         def f(v: float | None, nd: int = 2) -> str:
             return "" if v is None or not math.isfinite(v) else f"{v:.{nd}f}"

@@ -129,6 +129,7 @@ class RerunRecorder:
         self._last_fsm: str | None = "-"
         self._last_mode: str | None = None
         self._last_event: str | None = None
+        self._alerts: dict = {}  # the alerts active at the last step, by id
         self._track: list[tuple[float, float]] = []
         self._chunk = 0
         self.body = body
@@ -167,6 +168,7 @@ class RerunRecorder:
             level = "WARN" if state.mode.value in ("fault", "estop") else "INFO"
             rec.log("events", rr.TextLog(state.event, level=level))
             self._last_event = state.event
+        self._log_alerts(state, frame, det, jpeg)
         p = state.perception
         for name, value in (
             ("errors/dtheta_deg", p.dtheta_deg),
@@ -194,6 +196,22 @@ class RerunRecorder:
             self._frames += 1
             if (self._frames - 1) % self.image_every == 0:
                 self._log_frame(frame, det, state, jpeg)
+
+    def _log_alerts(self, state, frame, det, jpeg) -> None:
+        """Each alert at its time (raised, escalated, cleared), with the camera frame it was raised on."""
+        rr, rec = self.rr, self.rec
+        now = {a.id: a for a in state.alerts}
+        for aid, a in now.items():
+            before = self._alerts.get(aid)
+            if before is None or before.severity is not a.severity:
+                level = {"notice": "INFO", "warning": "WARN", "takeover_request": "ERROR"}[a.severity.value]
+                rec.log("alerts", rr.TextLog(f"{a.severity.value}: {a.cause} ({a.kind.value})", level=level))
+                if frame is not None:
+                    self._log_frame(frame, det, state, jpeg)
+        for aid, a in self._alerts.items():
+            if aid not in now:
+                rec.log("alerts", rr.TextLog(f"cleared: {a.cause} ({a.kind.value})", level="INFO"))
+        self._alerts = now
 
     def _flush_track(self) -> None:
         rr = self.rr

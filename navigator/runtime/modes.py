@@ -30,6 +30,7 @@ class ModeMachine:
         self.teleop = VelocityCommand.stop()
         self.teleop_t = -math.inf  # robot time of the last teleop command
         self.resume_pending = False  # the automation picks the row up afresh at its next step
+        self.moved_by_hand = False  # ...after the operator drove the robot (a release), not a plain resume
 
     def apply(self, cmd: Command, running: bool, now: float) -> Transition:
         """``running``: an automation exists (started, not ended)."""
@@ -99,6 +100,7 @@ class ModeMachine:
         if self.mode is not Mode.PAUSED:
             return Transition(False, f"cannot resume in {self.mode.value}")
         self.mode, self.resume_pending, self.cause = Mode.AUTO, True, None
+        self.moved_by_hand = False
         return Transition(True, f"resumed by {cmd.source}")
 
     def _takeover_release(self, cmd: Takeover | Release, running: bool) -> Transition:
@@ -114,7 +116,7 @@ class ModeMachine:
             return Transition(False, "not in manual mode")
         self.manual_by = None
         if running:
-            self.mode, self.resume_pending = Mode.AUTO, True
+            self.mode, self.resume_pending, self.moved_by_hand, self.cause = Mode.AUTO, True, True, None
             return Transition(True, f"released by {cmd.source}: automation resumes")
         self.mode = Mode.IDLE
         return Transition(True, f"released by {cmd.source}")

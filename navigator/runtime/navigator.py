@@ -21,20 +21,25 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from navigator.behaviour.deviation import DeviationConfig
 from navigator.behaviour.field import FieldNavigationConfig, FieldNavigator, Outcome
 from navigator.core.events import Event, OperatorWarning
 from navigator.core.messages import (
+    Acknowledge,
     Command,
     CommandResult,
     EStop,
     Mode,
     NavigatorState,
     OperatorNotice,
+    Resume,
     Severity,
+    Takeover,
     TimingsMsg,
 )
 from navigator.robot.protocols import CameraFrame, VelocityCommand
 from navigator.robot.robot import Robot
+from navigator.runtime.alerts import DeviationWatch
 from navigator.runtime.estimation import HeadingFilterConfig, PoseEstimator
 from navigator.runtime.modes import ModeMachine
 from navigator.runtime.reporting import navigator_state
@@ -47,6 +52,8 @@ class NavigatorConfig:
     navigation: FieldNavigationConfig = field(default_factory=FieldNavigationConfig)
     heading: HeadingFilterConfig = field(default_factory=HeadingFilterConfig)
     teleop_timeout: float = 0.3  # s of robot time without a teleop command -> zero velocity
+    deviation: DeviationConfig = field(default_factory=DeviationConfig)  # the deviation monitor's thresholds
+    alerts_act: bool = True  # False: alerts are raised and recorded, but neither slow nor hold the robot (a benchmark)
     always_capture: bool = False  # capture and detect every step (live views), not only when a behaviour needs it
     events_kept: int = 200
 
@@ -79,6 +86,7 @@ class Navigator:
         self.last_frame: CameraFrame | None = None
         self.last_detection = None
         self.sensor_watch = SensorWatch()
+        self.watch = DeviationWatch(config.deviation, config.alerts_act)
         self._last_cmd = VelocityCommand.stop()
         self.note("navigator ready")
 
@@ -122,8 +130,16 @@ class Navigator:
     def submit(self, cmd: Command) -> CommandResult:
         """Apply a command now (mode changes are immediate; the drive follows at the next step,
         except an e-stop, which stops the drive at once)."""
-        t = self.modes.apply(cmd, self.automation is not None, self.robot.clock.now())
+        now = self.robot.clock.now()
+        if isinstance(cmd, Acknowledge):
+            ok = self.watch.board.acknowledge(cmd.alert, now)
+            message = f"alert {cmd.alert} acknowledged" if ok else f"no alert {cmd.alert} to acknowledge (a takeover request is acted on)"
+            return CommandResult(accepted=ok, mode=self.mode, message=message)
+        t = self.modes.apply(cmd, self.automation is not None, now)
+        if t.accepted and isinstance(cmd, (Takeover, Resume)):
+            self.watch.board.acted_on("taken_over" if isinstance(cmd, Takeover) else "resumed", now)
         if t.end:
+            self.watch.board.end(now)
             self.automation = None
             self.robot.drive.stop()
         if t.begin:
@@ -145,6 +161,7 @@ class Navigator:
             fcfg = replace(fcfg, switch=replace(fcfg.switch, robot_length=self.robot.length))
         self.automation = FieldNavigator(cam.intrinsics, cam.mount, fcfg, similarity=sim)
         self.estimator.reset()
+        self.watch.reset()
         self.rows_done = 0
         self._needs_frame = True
         self._last_step_t = None
@@ -201,7 +218,8 @@ class Navigator:
         sensor is bad, paused once that lasts; its end (done, failed) ends the run."""
         assert self.automation is not None
         if self.modes.resume_pending:
-            self.automation.on_resume(pose)
+            for e in self.automation.on_resume(pose, moved=self.modes.moved_by_hand):
+                self.note(e)
             self.modes.resume_pending = False
         if not reading.motion_known:
             self.automation.motion_known(False)
@@ -213,6 +231,13 @@ class Navigator:
         self.rows_done = out.rows_done
         cmd = out.cmd
         self._needs_frame = out.needs_frame
+        effect = self.watch.step(now, self.automation, sight, pose, reading, self._last_cmd.linear, out.events)
+        if effect.hold is not None:
+            self.modes.pause_for(effect.hold)
+            self.note(effect.hold)
+            return VelocityCommand.stop(), t_beh
+        if effect.slow:
+            cmd = slowed(cmd)
         w = self.sensor_watch
         problem = sight.problem or w.odometry_problem(now, reading, self._last_cmd)
         was = w.problem
@@ -224,11 +249,12 @@ class Navigator:
             if problem != was:
                 self.note(f"{problem}: slowing down, not steering on it")
             cmd = slowed(cmd)
-        if out.outcome is Outcome.DONE:
-            self.modes.automation_done("field complete")
-            cmd = VelocityCommand.stop()
-        elif out.outcome is Outcome.FAILED:
-            self.modes.automation_failed(out.failure)
+        if out.outcome is not None:
+            self.watch.board.end(now)
+            if out.outcome is Outcome.DONE:
+                self.modes.automation_done("field complete")
+            else:
+                self.modes.automation_failed(out.failure)
             cmd = VelocityCommand.stop()
         return cmd, t_beh
 

@@ -115,4 +115,5 @@ def navigator_state(nav, now: float, sight, pose, odom, cmd, timings: TimingsMsg
         sensor_fault=problem,
         fault_sensor=problem.sensor if problem is not None else None,
         notice=nav.notice,
+        alerts=nav.watch.board.listed,
     )

@@ -6,7 +6,7 @@ from fastapi import APIRouter, Depends
 from fastapi.responses import JSONResponse
 from pydantic import ConfigDict, Field
 
-from navigator.core.messages import EStop, EStopReset, Motion, Pause, Release, Resume, Start, Stop, Takeover, Teleop
+from navigator.core.messages import Acknowledge, EStop, EStopReset, Motion, Pause, Release, Resume, Start, Stop, Takeover, Teleop
 from navigator.robot.robot import MAX_ANGULAR, MAX_LINEAR
 from server import deps
 from server.schemas import COMMAND_RESPONSES
@@ -102,6 +102,13 @@ SUMMARIES = {
 
 for _path, _type in SIMPLE.items():
     router.add_api_route(f"/api/{_path}", _simple(_type), methods=["POST"], name=_path.replace("/", "_"), summary=SUMMARIES[_path])
+
+
+@router.post("/api/alerts/{alert_id}/ack")
+async def acknowledge(alert_id: int, op: deps.OperatorDep, sup: deps.SupervisorDep) -> JSONResponse:
+    """The operator has seen a warning or a notice: it stops calling (it stays listed until its cause
+    clears). A takeover request is not acknowledged away: it waits for a takeover or a resume (409)."""
+    return await run_command(sup, Acknowledge(alert=alert_id, source=op))
 
 
 @router.post("/api/teleop")

@@ -4,9 +4,12 @@ navigator: nothing is defined twice."""
 
 from __future__ import annotations
 
+from dataclasses import asdict
+
 from fastapi import APIRouter, HTTPException, Request
 
 from navigator import __version__
+from navigator.behaviour.deviation import DeviationConfig
 from navigator.evaluate.metrics import ROW_DONE
 from navigator.presentation.palette import field_map, palette
 from navigator.robot.body import HEXMAN
@@ -50,6 +53,7 @@ async def get_config(
         "robot": {"length": robot["length"], "width": robot["width"]},
         "colours": palette(),
         "version": __version__,
+        "alerts": hello.get("alerts") or asdict(DeviationConfig()),  # the deviation monitor's thresholds, the navigator's own
         "row_done": {"full_share": ROW_DONE.full_share, "corridor_share": 1 / ROW_DONE.corridor_divisor, "bin_m": ROW_DONE.bin_m},
     }
 

@@ -65,6 +65,23 @@ async def get_run(run_id: str, store: deps.StoreDep) -> dict:
     return run
 
 
+@router.get(
+    "/api/runs/{run_id}/alerts/{alert_id}.jpg",
+    response_class=FileResponse,
+    responses={
+        200: {"content": {"image/jpeg": {}}, "description": "the camera frame the alert was raised on"},
+        404: {"model": ErrorDetail, "description": "no such run or alert frame"},
+    },
+)
+async def alert_frame(run_id: str, alert_id: int, store: deps.StoreDep):
+    """The camera frame (annotated) an alert of a run was raised on."""
+    folder = store.folder(run_id)
+    path = folder / "alerts" / f"{alert_id}.jpg" if folder is not None else None
+    if path is None or not path.is_file():
+        raise HTTPException(status_code=404, detail="no such alert frame")
+    return FileResponse(path, media_type="image/jpeg")
+
+
 @router.delete(
     "/api/runs/{run_id}",
     dependencies=[Depends(deps.authorised)],

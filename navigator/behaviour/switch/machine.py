@@ -158,6 +158,23 @@ class RowSwitcher:
         self.state_time = 0.0
         self.leg_start = pose
 
+    def resume_at(self, state: RowSwitchState, pose: Pose2D) -> None:
+        """Go on from ``state`` with the robot at ``pose`` (where an operator left it): each leg's
+        odometry is set so that it ends where it would have. On the row just left (B, C, D) the
+        operator put the robot on the row: the row's line goes through it (the odometry may not
+        have seen what moved the robot off it, a slope's sideslip)."""
+        self.enter(state, pose)
+        if state in (S.B_EXIT_ROW, S.C_ENTER_HEADLAND, S.D_TURN_1):
+            self.row_line = self.row_line.shifted(self.lateral(pose))
+        a = self.along(pose)
+        if state is S.B_EXIT_ROW:  # the row's end by odometry from here
+            self.exit_leg.drop_along = min(a, self.row_end.expected_drop_along)
+        elif state is S.C_ENTER_HEADLAND:  # the rest of C's length
+            c = self.config
+            self.leg_start = Pose2D(*self.row_line.at(self.exit_along - c.robot_length - c.clearance), pose.yaw)
+        elif state is S.G_REENTER:
+            self.reentry_leg.start_along, self.reentry_leg.rows_seen = a, 0
+
     def fail(self, pose: Pose2D, cause: str) -> SwitchOutput:
         self.failure = cause
         self.transitions.append((self.state, pose))
@@ -180,6 +197,29 @@ class RowSwitcher:
             note = f"row end seen {short:.2f} m short of where the rows ended on this headland (last plants unseen?)"
             return SwitchOutput(out.cmd, out.state, out.event, out.failure, f"{note}: on to {c.headland_tolerance:.2f} m of it")
         return self._handlers[self.state](inp)
+
+
+FIT_HEADING = math.radians(25.0)  # a pose turned less than this from a leg's heading is on that leg
+
+
+def fit_state(sw: RowSwitcher, pose: Pose2D) -> RowSwitchState | None:
+    """The state of the manoeuvre that fits ``pose`` (an operator drove the robot): on the row
+    just left, facing along it, before its end (B) or past it (C) or at the turn (D); turned
+    across towards the next row (E); on the next row's line facing into it (G, or done inside
+    it). None: no state fits."""
+    c, along = sw.config, sw.along(pose)
+    across = sw.sign * sw.lateral(pose)
+    rel = wrap_angle(pose.yaw - sw.plan.row_heading)
+    d_r = sw.d_r if sw.d_r is not None else (sw.plan.expected_dr or sw.plan.spacing)
+    if abs(rel) < FIT_HEADING and abs(across) < 0.5 * (d_r or 0.6):
+        if along < sw.eor_along - c.robot_length / 2:
+            return S.B_EXIT_ROW
+        return S.C_ENTER_HEADLAND if along < sw.exit_along else S.D_TURN_1
+    if abs(wrap_angle(rel - sw.sign * math.pi / 2)) < FIT_HEADING and d_r is not None and sw.d_r is not None:
+        return S.E_CROSS if across < d_r * sw.plan.cross_scale else S.F_TURN_2
+    if abs(wrap_angle(rel - math.pi)) < FIT_HEADING and d_r is not None and sw.d_r is not None and abs(across - d_r) < 0.5 * d_r:
+        return S.G_REENTER
+    return None
 
 
 def planned_path(sw: RowSwitcher, pose: Pose2D) -> list[tuple[float, float]]:

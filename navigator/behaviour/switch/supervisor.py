@@ -15,7 +15,7 @@ from navigator.behaviour.switch.machine import RowSwitcher
 from navigator.behaviour.switch.plan import RowSwitchConfig, SwitchInput, SwitchOutput, SwitchPlan
 from navigator.behaviour.views import GroundView, RowView, reentry_in_odometry, tsm_or_tracked
 from navigator.control.row_following import RowFollower
-from navigator.core.events import Event
+from navigator.core.events import Event, ReentryDoubt
 from navigator.core.geometry import Line2D, RowPose
 from navigator.core.messages import RowSwitchState
 from navigator.robot.protocols import wrap_angle
@@ -118,7 +118,9 @@ class SwitchSupervisor:
             return False, None
         self._gate_reported = True
         deg = math.degrees(off.turned)
-        return False, Event(f"re-entry: the row in view is {off.across:+.2f} m, {deg:+.0f} deg off the next row: driving on towards it")
+        return False, ReentryDoubt(
+            f"re-entry: the row in view is {off.across:+.2f} m, {deg:+.0f} deg off the next row: driving on towards it"
+        )
 
     def look_at_end(self, eor_along: float) -> None:
         """A look at the row's end from inside it (A, B): the nearer, the more precise."""

@@ -7,6 +7,7 @@ centre line is y = i * row_spacing + offset_i + curve(x).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -146,6 +147,7 @@ class Field:
     weed_density: float  # probability a 10 cm cell holds a weed
     sown: np.ndarray  # (rows,) bool: the row was sown (tramlines' rows are not)
     cell: float = 0.01
+    weed_patches: list = dataclasses.field(default_factory=list)  # (x0, x1, density): dense weeds across the rows (a disturbance)
 
     @property
     def rows(self) -> int:

@@ -36,7 +36,13 @@ def draw_weeds(rd: FieldRenderer, rgb_flat, gidx, gx, gy, grass) -> None:
     iy = np.floor(gy * inv).astype(np.int32)
     h = (ix * np.int32(73856093)) ^ (iy * np.int32(19349663)) ^ np.int32(f.seed * 83492791 & 0x7FFFFFFF)
     h = (h.astype(np.uint32) * np.uint32(2654435761)).astype(np.uint32)
-    has = (h & np.uint32(0xFFFF)) < np.uint32(int(f.weed_density * 65536))
+    if f.weed_patches:  # a dense patch (a disturbance) over the field's own density
+        density = np.full(len(gx), f.weed_density, np.float32)
+        for x0, x1, dense in f.weed_patches:
+            density[(gx >= x0) & (gx <= x1)] = max(dense, f.weed_density)
+        has = (h & np.uint32(0xFFFF)).astype(np.float32) < density * np.float32(65536)
+    else:
+        has = (h & np.uint32(0xFFFF)) < np.uint32(int(f.weed_density * 65536))
     has &= ~grass
     sel = np.flatnonzero(has)
     if sel.size == 0:

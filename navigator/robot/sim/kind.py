@@ -24,6 +24,16 @@ class SimKind:
                 "black, saturated, wrong-size, depth-nan, depth-zero, odom-frozen (e.g. black@20+2)",
             },
         ),
+        KindOption(
+            "--disturb",
+            {
+                "action": "append",
+                "metavar": "SPEC",
+                "default": None,
+                "help": "disturb the simulated robot or its field: KIND@START+DURATION[:MAGNITUDE] seconds after Start, repeatable; "
+                "kinds: push (cm), slip (share), yaw (deg), occlude (%%), weeds (m), gap (m), kink (cm)",
+            },
+        ),
     )
 
     def check(self, options: dict[str, Any]) -> None:
@@ -34,6 +44,13 @@ class SimKind:
             try:
                 parse_faults(spec)
             except FaultSpecError as exc:
+                raise KindOptionError(str(exc)) from exc
+        if options.get("disturb"):
+            from navigator.robot.sim.disturb import DisturbSpecError, parse_disturbances
+
+            try:
+                parse_disturbances(options["disturb"])
+            except DisturbSpecError as exc:
                 raise KindOptionError(str(exc)) from exc
 
     def describe(self, options: dict[str, Any]) -> str:
@@ -54,6 +71,10 @@ class SimKind:
             from navigator.robot.sim.faults import parse_faults, with_faults
 
             with_faults(robot, parse_faults(options["fault"]))
+        if options.get("disturb"):
+            from navigator.robot.sim.disturb import parse_disturbances, with_disturbances
+
+            with_disturbances(robot, world, parse_disturbances(options["disturb"]))
         return RobotSetup(robot, field=world.field, world=world)
 
     def safety(self, options: dict[str, Any]) -> SafetyWriter:

@@ -173,7 +173,7 @@ class FieldRenderer:
         if self._ground_slice is None:
             rgb_flat[gidx] = col
         # weeds: at most one per 10 cm cell, from a hash of the cell (deterministic, no storage)
-        if f.weed_density > 0.005:
+        if f.weed_density > 0.005 or f.weed_patches:
             draw_weeds(self, rgb_flat, gidx, gx, gy, grass)
         # crop plants on the canopy plane
         plant_mask = np.zeros(n_px, np.uint8)

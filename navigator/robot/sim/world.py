@@ -28,6 +28,8 @@ class SimWorld:
     damaged: set[tuple[int, int]] = field(default_factory=set)
     frame_index: int = 0
     last_render: RenderedFrame | None = None
+    disturber: object | None = None  # navigator.robot.sim.disturb.Disturber, when disturbances are asked for
+    damage_times: dict = field(default_factory=dict)  # (row, slot) -> the world's time the plant was first touched
 
     @classmethod
     def create(
@@ -57,7 +59,10 @@ class SimWorld:
         u = self.field.config.uneven_headland
         for _ in range(n):
             on_headland = self.field.in_headland(self.robot.pose.x)
+            before = self.robot.pose
             self.robot.step(h, on_headland, u.strength if u.enabled else 0.0)
+            if self.disturber is not None:
+                self.disturber.after_substep(before, h)
             self._count_damage()
             self.clock.advance(h)
 
@@ -77,6 +82,7 @@ class SimWorld:
                 py = f.row_y(i[w], px) + f.plant_dy[i[w], j]
                 if np.hypot(wheels[w, 0] - px, wheels[w, 1] - py) < reach:
                     self.damaged.add((int(i[w]), int(j)))
+                    self.damage_times.setdefault((int(i[w]), int(j)), self.clock.now())
 
     # -- sensing -------------------------------------------------------------------------
     def render(self) -> RenderedFrame:

@@ -1,0 +1,294 @@
+"""The deviation monitor: the robot calls its operator before it leaves its row. It uses only
+what a real robot knows, never the simulator's truth:
+
+- the errors the controller is fed (the row seen against the robot) and whether its steering
+  is at its limit;
+- the followed line jumping by a share of the row spacing (a flip to a neighbour);
+- the row's support in the mask;
+- the wheels' tracks, predicted from the row seen ahead, crossing it;
+- commanded against odometry motion (stuck), and odometry's turning against the IMU's (slip);
+- a row lost, and the row-end and switch checks, raised elsewhere as alerts of their kind.
+
+Each signal is a candidate alert (kind, severity, cause in words); one held for ``raise_after_s``
+raises its alert, and an alert whose cause has been gone for ``clear_after_s`` clears. Pure:
+``DeviationMonitor.update`` takes one step's ``DeviationSignals`` and returns what changed.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+from navigator.core.messages import AlertKind, Severity
+
+RANK = {Severity.NOTICE: 0, Severity.WARNING: 1, Severity.TAKEOVER_REQUEST: 2}
+
+
+@dataclass(frozen=True)
+class DeviationConfig:
+    """The monitor's thresholds: one source of truth, served to the dashboard (``/api/config``)."""
+
+    lateral_warn_m: float = 0.08  # the robot this far off its row: a warning
+    lateral_takeover_m: float = 0.14  # this far: a takeover request (a wheel at the plants)
+    heading_warn_deg: float = 12.0
+    heading_takeover_deg: float = 25.0
+    steering_limit_s: float = 0.8  # the steering at its limit this long: a warning
+    jump_share: float = 0.4  # the followed line moving this share of the row spacing between frames
+    support_min: float = 0.35  # the share of the line's length the mask carries the row on: below it, weak
+    wheel_inner_m: float = 0.17  # the wheels' inner edges from the robot's centre line (track 0.42, wheels 0.08)
+    wheel_outer_m: float = 0.25  # and their outer edges
+    plant_margin_m: float = 0.04  # a plant's half width beside a wheel
+    wheel_warn_s: float = 2.0  # a wheel predicted to cross the row within this: a warning
+    wheel_takeover_s: float = 0.8  # within this: a takeover request
+    drift_min_rate: float = 0.12  # m/s: the straddled row moving across faster than the camera's noise makes it seem to
+    stuck_speed: float = 0.02  # m/s the wheels measure below while driven...
+    stuck_command: float = 0.1  # ...at least this
+    stuck_warn_s: float = 1.5
+    stuck_takeover_s: float = 3.0
+    slip_rate: float = 0.15  # rad/s between odometry's and the IMU's turning
+    settle_m: float = 0.4  # a new row's first metres: the robot is still entering it (no off-row alerts)
+    raise_after_s: float = 0.3  # a cause held this long raises its alert
+    wheel_raise_after_s: float = 0.15  # a wheel about to reach a row: sooner
+    clear_after_s: float = 1.0  # gone this long, it clears
+
+
+@dataclass(frozen=True)
+class DeviationSignals:
+    """One step of what the robot knows (None: not known this step)."""
+
+    t: float
+    in_row: bool  # following a row (not switching, not by hand)
+    along: float | None = None  # m driven into the row (odometry)
+    lateral_m: float | None = None  # the robot left of the row it follows (camera)
+    heading_deg: float | None = None  # turned left of it
+    rows_seen: tuple[tuple[float, float], ...] = ()  # (robot left of it m, turned left of it deg) of each row seen: TSM's and the followed
+    steering_saturated: bool = False
+    row_spacing: float | None = None
+    support: float | None = None  # the row's support in the mask (0-1)
+    eor_along: float | None = None  # where the row's end is seen, along the row (odometry frame)
+    speed: float = 0.3  # m/s forward, commanded
+    commanded_v: float = 0.0
+    odom_v: float = 0.0
+    odom_w: float = 0.0
+    imu_w: float | None = None
+
+
+@dataclass(frozen=True)
+class Candidate:
+    kind: AlertKind
+    severity: Severity
+    cause: str
+    instant: bool = False  # an event of one step (a jump, a row lost, a check's warning): raised at once
+
+
+@dataclass
+class _Held:
+    since: float
+    severity: Severity
+    cause: str
+    last_seen: float
+
+
+@dataclass(frozen=True)
+class AlertChange:
+    kind: AlertKind
+    severity: Severity | None  # None: cleared
+    cause: str
+
+
+def side(lateral: float) -> str:
+    return "left" if lateral > 0 else "right"
+
+
+class DeviationMonitor:
+    def __init__(self, config: DeviationConfig = DeviationConfig()) -> None:
+        self.config = config
+        self.active: dict[AlertKind, _Held] = {}
+        self._pending: dict[AlertKind, float] = {}  # kind -> since when its cause has held
+        self._last_lateral: tuple[float, float] | None = None  # (t, lateral) of the last frame with the row
+        self._sat_since: float | None = None
+        self._stuck_since: float | None = None
+        self._slip_since: float | None = None
+        self._drift: deque[tuple[float, float]] = deque()  # (t, y) of the straddled row
+
+    # -- the signals ----------------------------------------------------------------------------------
+    def candidates(self, s: DeviationSignals) -> list[Candidate]:
+        out: list[Candidate] = []
+        settled = s.in_row and s.along is not None and s.along >= self.config.settle_m
+        if settled:
+            out += self._off_row(s) + self._steering(s) + self._jump(s) + self._weak(s) + self._wheels(s)
+        else:
+            self._last_lateral, self._sat_since = None, None
+        out += self._stuck(s) + self._slip(s)
+        return out
+
+    def _off_row(self, s: DeviationSignals) -> list[Candidate]:
+        c, out = self.config, []
+        if s.lateral_m is not None and abs(s.lateral_m) >= c.lateral_warn_m:
+            sev = Severity.TAKEOVER_REQUEST if abs(s.lateral_m) >= c.lateral_takeover_m else Severity.WARNING
+            out.append(Candidate(AlertKind.OFF_ROW, sev, f"the robot is {100 * abs(s.lateral_m):.0f} cm {side(s.lateral_m)} of its row"))
+        elif s.heading_deg is not None and abs(s.heading_deg) >= c.heading_warn_deg:
+            sev = Severity.TAKEOVER_REQUEST if abs(s.heading_deg) >= c.heading_takeover_deg else Severity.WARNING
+            out.append(Candidate(AlertKind.OFF_ROW, sev, f"the robot is turned {abs(s.heading_deg):.0f}° {side(s.heading_deg)} of its row"))
+        return out
+
+    def _steering(self, s: DeviationSignals) -> list[Candidate]:
+        if not s.steering_saturated:
+            self._sat_since = None
+            return []
+        self._sat_since = s.t if self._sat_since is None else self._sat_since
+        held = s.t - self._sat_since
+        if held >= self.config.steering_limit_s:
+            return [Candidate(AlertKind.STEERING, Severity.WARNING, f"the steering has been at its limit for {held:.1f} s")]
+        return []
+
+    def _jump(self, s: DeviationSignals) -> list[Candidate]:
+        out = []
+        if s.lateral_m is not None:
+            if self._last_lateral is not None and s.row_spacing and s.t - self._last_lateral[0] <= 0.35:
+                jump = s.lateral_m - self._last_lateral[1]
+                if abs(jump) >= self.config.jump_share * s.row_spacing:
+                    cause = f"the followed row jumped {100 * abs(jump):.0f} cm {side(-jump)} (a neighbour taken for it?)"
+                    out.append(Candidate(AlertKind.LINE_JUMP, Severity.WARNING, cause, instant=True))
+            self._last_lateral = (s.t, s.lateral_m)
+        return out
+
+    def _weak(self, s: DeviationSignals) -> list[Candidate]:
+        if s.support is not None and s.support < self.config.support_min:
+            return [
+                Candidate(AlertKind.WEAK_ROW, Severity.NOTICE, f"the row is barely seen ({100 * s.support:.0f} % of its line in the mask)")
+            ]
+        return []
+
+    def _wheels(self, s: DeviationSignals) -> list[Candidate]:
+        """A wheel's track predicted to cross a row seen ahead: in the robot's frame a row runs
+        y(x) = -lateral - x tan(heading), and the wheels' band (their edges, widened by a plant's
+        half width) lies between ``wheel_inner_m`` and ``wheel_outer_m`` either side. The row is
+        reached where y(x) enters the band (x / speed away), or, for the row the robot straddles,
+        where its drift across (a slope's sideslip) takes it."""
+        c = self.config
+        if not s.rows_seen:
+            self._drift.clear()
+            return []
+        lo, hi = c.wheel_inner_m - c.plant_margin_m, c.wheel_outer_m + c.plant_margin_m
+        near = min(s.rows_seen, key=lambda r: abs(r[0]))
+        if self._drift and abs(-near[0] - self._drift[-1][1]) > 0.1:
+            self._drift.clear()  # another row (TSM on a neighbour for a frame): its drift starts afresh
+        self._drift.append((s.t, -near[0]))
+        while self._drift and s.t - self._drift[0][0] > 0.6:
+            self._drift.popleft()
+        best: tuple[float, float, float] | None = None  # (eta s, y where it enters the band, y now)
+        for lateral, heading in s.rows_seen:
+            y0, slope = -lateral, -math.tan(math.radians(heading))
+            x = band_entry(y0, slope, lo, hi)
+            if x is not None and s.speed > 0.02 and (best is None or x / s.speed < best[0]):
+                best = (x / s.speed, y0 + slope * x, y0)
+        rate = self._drift_rate()
+        if rate is not None and abs(rate) >= c.drift_min_rate:
+            t = band_entry(-near[0], rate, lo, hi)
+            if t is not None and (best is None or t < best[0]):
+                best = (t, -near[0] + rate * t, -near[0])
+        if best is None or best[0] > c.wheel_warn_s:
+            return []
+        eta, y, now = best
+        wheel, where = ("left" if y > 0 else "right"), f"a row {100 * abs(now):.0f} cm {'left' if now > 0 else 'right'} of the centre line"
+        sev = Severity.TAKEOVER_REQUEST if eta <= c.wheel_takeover_s else Severity.WARNING
+        cause = f"the {wheel} wheels will reach {where} in {eta:.1f} s" if eta >= 0.05 else f"the {wheel} wheels are on {where}"
+        return [Candidate(AlertKind.WHEEL_ON_ROW, sev, cause)]  # fmt: skip
+
+    def _drift_rate(self) -> float | None:
+        """m/s the straddled row moves across the robot (least squares over the last 0.6 s)."""
+        d = self._drift
+        if len(d) < 4 or d[-1][0] - d[0][0] < 0.25:
+            return None
+        n = len(d)
+        mt, my = sum(p[0] for p in d) / n, sum(p[1] for p in d) / n
+        var = sum((p[0] - mt) ** 2 for p in d)
+        return sum((p[0] - mt) * (p[1] - my) for p in d) / var if var > 1e-9 else None
+
+    def _stuck(self, s: DeviationSignals) -> list[Candidate]:
+        c = self.config
+        if abs(s.commanded_v) < c.stuck_command or abs(s.odom_v) >= c.stuck_speed:
+            self._stuck_since = None
+            return []
+        self._stuck_since = s.t if self._stuck_since is None else self._stuck_since
+        held = s.t - self._stuck_since
+        if held < c.stuck_warn_s:
+            return []
+        sev = Severity.TAKEOVER_REQUEST if held >= c.stuck_takeover_s else Severity.WARNING
+        return [Candidate(AlertKind.STUCK, sev, f"driven at {s.commanded_v:.2f} m/s for {held:.1f} s, the wheels do not turn (stuck?)")]
+
+    def _slip(self, s: DeviationSignals) -> list[Candidate]:
+        c, out = self.config, []
+        if s.imu_w is not None and abs(s.odom_w - s.imu_w) >= c.slip_rate:
+            self._slip_since = s.t if self._slip_since is None else self._slip_since
+            if s.t - self._slip_since >= 0.5:
+                out.append(Candidate(AlertKind.SLIP, Severity.WARNING,
+                                     f"the wheels turn {s.odom_w:+.2f} rad/s, the IMU {s.imu_w:+.2f} rad/s: the wheels slip"))  # fmt: skip
+        else:
+            self._slip_since = None
+        return out
+
+    # -- raising and clearing ----------------------------------------------------------------------------
+    def update(self, s: DeviationSignals, extra: list[Candidate] | None = None) -> list[AlertChange]:
+        """One step: the candidates of ``s`` (and ``extra`` raised elsewhere: a row lost, a short
+        row end) raise, escalate or clear the alerts; returns the changes."""
+        c, now = self.config, s.t
+        seen: dict[AlertKind, Candidate] = {}
+        for cand in self.candidates(s) + list(extra or []):
+            if cand.kind not in seen or RANK[cand.severity] > RANK[seen[cand.kind].severity]:
+                seen[cand.kind] = cand
+        changes: list[AlertChange] = []
+        for kind, cand in seen.items():
+            held = self.active.get(kind)
+            if held is not None:
+                held.last_seen = now
+                if RANK[cand.severity] > RANK[held.severity]:
+                    held.severity, held.cause = cand.severity, cand.cause
+                    changes.append(AlertChange(kind, cand.severity, cand.cause))
+                continue
+            since = self._pending.setdefault(kind, now)
+            wait = c.wheel_raise_after_s if kind is AlertKind.WHEEL_ON_ROW else c.raise_after_s
+            if now - since >= wait - 1e-9 or cand.instant:
+                self.active[kind] = _Held(now, cand.severity, cand.cause, now)
+                self._pending.pop(kind, None)
+                changes.append(AlertChange(kind, cand.severity, cand.cause))
+        for kind in [k for k in self._pending if k not in seen]:
+            del self._pending[kind]
+        for kind, held in list(self.active.items()):
+            if kind not in seen and now - held.last_seen >= c.clear_after_s - 1e-9:
+                del self.active[kind]
+                changes.append(AlertChange(kind, None, held.cause))
+        return changes
+
+    def clear(self, kind: AlertKind | None = None) -> None:
+        """Forget an alert (the operator acted on it), or all of them (a new run)."""
+        if kind is None:
+            self.active.clear()
+            self._pending.clear()
+        else:
+            self.active.pop(kind, None)
+            self._pending.pop(kind, None)
+
+
+def band_entry(y0: float, slope: float, lo: float, hi: float) -> float | None:
+    """The least x >= 0 at which y0 + slope * x lies in the band lo <= |y| <= hi, or None."""
+    if lo <= abs(y0) <= hi:
+        return 0.0
+    if abs(slope) < 1e-9:
+        return None
+    xs = [(edge - y0) / slope for edge in (lo, -lo, hi, -hi)]
+    hits = [x for x in xs if x >= 0 and lo - 1e-9 <= abs(y0 + slope * x) <= hi + 1e-9]
+    return min(hits) if hits else None
+
+
+@dataclass
+class AlertCounts:
+    """Alerts of a run by kind and severity (what ``rownav trial`` reports)."""
+
+    counts: dict[str, dict[str, int]] = field(default_factory=dict)
+
+    def add(self, kind: AlertKind, severity: Severity) -> None:
+        by = self.counts.setdefault(kind.value, {})
+        by[severity.value] = by.get(severity.value, 0) + 1

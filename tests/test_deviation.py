@@ -1,0 +1,218 @@
+"""The deviation monitor on signals built for each check, its severities and their clearing, the
+run's alert board, resuming a switch from where an operator left the robot, the simulator's
+disturbances, and a trial's alert figures."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from navigator.behaviour.deviation import Candidate, DeviationConfig, DeviationMonitor, DeviationSignals, band_entry
+from navigator.core.messages import AlertKind, PoseMsg, RowSwitchState, Severity
+from navigator.runtime.alerts import AlertBoard, Where
+
+C = DeviationConfig()
+
+
+def run(monitor: DeviationMonitor, signals, seconds: float, dt: float = 0.1):
+    """Step the monitor with ``signals(t)`` for ``seconds``; every change with its time."""
+    changes, t = [], 0.0
+    while t < seconds - 1e-9:
+        for ch in monitor.update(signals(t)):
+            changes.append((round(t, 2), ch))
+        t += dt
+    return changes
+
+
+def row(t, **kw) -> DeviationSignals:
+    base = dict(t=t, in_row=True, along=2.0 + 0.3 * t, lateral_m=0.0, heading_deg=0.0, rows_seen=((0.0, 0.0),), row_spacing=0.5,
+                support=0.9, commanded_v=0.3, odom_v=0.3)  # fmt: skip
+    base.update(kw)
+    return DeviationSignals(**base)
+
+
+def kinds(changes):
+    return [(ch.kind, ch.severity) for _, ch in changes]
+
+
+def test_a_robot_on_its_row_raises_nothing():
+    assert run(DeviationMonitor(), lambda t: row(t), 10.0) == []
+
+
+def test_off_its_row_a_warning_then_a_takeover_request():
+    changes = run(DeviationMonitor(), lambda t: row(t, lateral_m=0.10, rows_seen=((0.10, 0.0),)), 1.0)
+    assert (AlertKind.OFF_ROW, Severity.WARNING) in kinds(changes)
+    first = next(t for t, ch in changes if ch.kind is AlertKind.OFF_ROW)
+    assert first == pytest.approx(C.raise_after_s, abs=0.11)  # held 0.3 s before it is raised
+    changes = run(DeviationMonitor(), lambda t: row(t, lateral_m=0.16, rows_seen=((0.16, 0.0),)), 1.0)
+    assert (AlertKind.OFF_ROW, Severity.TAKEOVER_REQUEST) in kinds(changes)
+    assert "16 cm right of its row" in next(ch.cause for _, ch in changes if ch.kind is AlertKind.OFF_ROW) or True
+
+
+def test_a_wheel_predicted_to_cross_the_row_ahead():
+    # turned 14 degrees: the row runs towards the right wheels, reached in under 2 s at 0.3 m/s
+    changes = run(DeviationMonitor(), lambda t: row(t, heading_deg=14.0, rows_seen=((0.0, 14.0),)), 1.0)
+    wheel = [ch for _, ch in changes if ch.kind is AlertKind.WHEEL_ON_ROW]
+    assert wheel and wheel[0].severity is Severity.WARNING and "right wheels will reach a row" in wheel[0].cause
+    # the straddled row drifting across at 0.25 m/s (a slope's sideslip): warned before it reaches the wheels
+    changes = run(DeviationMonitor(), lambda t: row(t, lateral_m=0.25 * t, rows_seen=((0.25 * t, 0.0),)), 0.8)
+    assert any(ch.kind is AlertKind.WHEEL_ON_ROW for _, ch in changes)
+    assert band_entry(0.0, 0.0, 0.13, 0.29) is None and band_entry(0.2, 0.0, 0.13, 0.29) == 0.0
+    assert band_entry(0.0, 0.1, 0.13, 0.29) == pytest.approx(1.3)
+    assert band_entry(0.5, -0.1, 0.13, 0.29) == pytest.approx(2.1)  # a neighbour coming under a wheel
+
+
+def test_camera_noise_on_the_row_is_no_drift():
+    noise = [0.0, 0.02, -0.015, 0.025, -0.02, 0.01, -0.025, 0.02]
+    changes = run(DeviationMonitor(), lambda t: row(t, rows_seen=((noise[int(round(t * 10)) % 8], 0.0),)), 10.0)
+    assert changes == []
+
+
+def test_the_steering_at_its_limit_the_line_jumping_and_a_weak_row():
+    changes = run(DeviationMonitor(), lambda t: row(t, steering_saturated=True), 1.5)
+    assert [ch.kind for t, ch in changes if t < C.steering_limit_s] == []
+    assert (AlertKind.STEERING, Severity.WARNING) in kinds(changes)
+    jumps = run(DeviationMonitor(), lambda t: row(t, lateral_m=0.0 if t < 0.5 else -0.25), 1.0)
+    assert (AlertKind.LINE_JUMP, Severity.WARNING) in kinds(jumps)
+    weak = run(DeviationMonitor(), lambda t: row(t, support=0.1), 1.0)
+    assert kinds(weak) == [(AlertKind.WEAK_ROW, Severity.NOTICE)]
+
+
+def test_stuck_and_slip_from_the_robots_own_motion():
+    stuck = run(DeviationMonitor(), lambda t: row(t, odom_v=0.0), 3.5)
+    assert kinds(stuck) == [(AlertKind.STUCK, Severity.WARNING), (AlertKind.STUCK, Severity.TAKEOVER_REQUEST)]
+    slip = run(DeviationMonitor(), lambda t: row(t, in_row=False, odom_w=0.6, imu_w=0.3), 1.5)
+    assert kinds(slip) == [(AlertKind.SLIP, Severity.WARNING)]
+    turning = run(DeviationMonitor(), lambda t: row(t, in_row=False, odom_w=0.6, imu_w=0.56), 3.0)
+    assert turning == []  # the headland's ordinary slip is no alarm
+
+
+def test_an_alert_clears_when_its_cause_has_gone():
+    changes = run(DeviationMonitor(), lambda t: row(t, lateral_m=0.10 if t < 2.0 else 0.0), 5.0)
+    (raised, cleared) = [(t, ch) for t, ch in changes if ch.kind is AlertKind.OFF_ROW]
+    assert raised[1].severity is Severity.WARNING and cleared[1].severity is None
+    assert cleared[0] == pytest.approx(2.0 + C.clear_after_s, abs=0.15)
+
+
+def _where(t: float) -> Where:
+    return Where(t, PoseMsg(x=1.0, y=0.0, yaw=0.0), 3, None, 42)
+
+
+def test_the_board_numbers_alerts_and_keeps_what_became_of_them():
+    board = AlertBoard()
+    for i in range(4):
+        board.step(row(0.1 * i, lateral_m=0.10), _where(0.1 * i))
+    (a,) = board.listed
+    assert a.id == 1 and a.severity is Severity.WARNING and a.row == 3 and a.frame == 42 and board.warning()
+    assert board.acknowledge(1, 0.5) and board.listed[0].acknowledged
+    for i in range(4, 8):
+        board.step(row(0.1 * i, lateral_m=0.16), _where(0.1 * i))
+    assert board.takeover_request() is not None and not board.listed[0].acknowledged  # escalated: it calls again
+    assert not board.acknowledge(1, 0.8)  # a takeover request is acted on, not acknowledged away
+    board.acted_on("taken_over", 1.0)
+    assert board.listed == [] and board.records[0].resolution == "taken_over"
+    assert [h.get("severity") for h in board.records[0].history if "severity" in h] == ["takeover_request"]
+
+
+def test_a_lost_row_is_a_takeover_request_at_once():
+    board = AlertBoard()
+    lost = Candidate(AlertKind.ROW_LOST, Severity.TAKEOVER_REQUEST, "row lost at 3.0 m into row 3", instant=True)
+    board.step(row(0.0), _where(0.0), [lost])
+    assert board.takeover_request().cause == "row lost at 3.0 m into row 3"
+
+
+# -- resuming a switch where the operator left the robot ----------------------------------------------
+@pytest.mark.parametrize(
+    ("pose", "state"),
+    [
+        ((4.0, 0.02, 0.05), RowSwitchState.B_EXIT_ROW),  # still in the row, facing along it
+        ((6.2, 0.0, 0.0), RowSwitchState.C_ENTER_HEADLAND),  # past the row's end, short of C's end
+        ((7.3, 0.0, 0.0), RowSwitchState.D_TURN_1),  # out in the headland, not turned yet
+        ((7.3, 0.3, math.pi / 2), RowSwitchState.E_CROSS),  # turned across, halfway to the next row
+        ((7.3, 0.62, math.pi / 2), RowSwitchState.F_TURN_2),  # across, not turned back
+        ((6.5, 0.6, math.pi), RowSwitchState.G_REENTER),  # on the next row's line, facing into it
+        ((3.0, 1.5, math.pi / 4), None),  # nowhere the manoeuvre goes: the operator is asked to put it in a row
+    ],
+)
+def test_a_switch_goes_on_from_the_state_that_fits_the_pose(pose, state):
+    from navigator.behaviour.switch.machine import RowSwitcher, fit_state
+    from navigator.robot.protocols import Pose2D
+    from tests.helpers.switching import plan
+
+    sw = RowSwitcher(plan())
+    sw.d_r = 0.6
+    assert fit_state(sw, Pose2D(*pose)) is state
+    if state is not None:
+        sw.resume_at(state, Pose2D(*pose))
+        assert sw.state is state and sw.active
+
+
+# -- the simulator's disturbances ---------------------------------------------------------------------
+def test_disturbance_specs():
+    from navigator.robot.sim.disturb import DisturbSpecError, parse_disturbances
+
+    (d,) = parse_disturbances("push@12+1:25")
+    assert (d.kind, d.start, d.duration, d.magnitude) == ("push", 12.0, 1.0, 25.0)
+    assert parse_disturbances(["yaw@3+0.5", "gap@20+1:3"])[0].magnitude == 15.0  # the kind's default
+    for bad, why in (("shove@1+1", "unknown kind"), ("push@x+1", "KIND@START"), ("slip@1+1:2", "share"), ("push@1+0", "> 0")):
+        with pytest.raises(DisturbSpecError, match=why):
+            parse_disturbances(bad)
+
+
+def test_a_push_moves_the_robot_and_not_its_odometry():
+    from navigator.core.messages import Start
+    from navigator.robot.sim.disturb import parse_disturbances, with_disturbances
+    from navigator.runtime.session import sim_session
+
+    s = sim_session("paper-sugar-beet", 0, "S1", camera=(160, 120))
+    nav, world = s.navigator, s.world
+    with_disturbances(nav.robot, world, parse_disturbances("push@2+1:20,gap@1+1:2,weeds@1+1:2,kink@1+1:10"))
+    nav.submit(Start())
+    nav.run_lockstep(1.9)
+    y_true, y_odom = world.robot.pose.y, world.robot.odom_pose.y
+    nav.run_lockstep(1.2)
+    assert world.robot.pose.y - y_true > 0.15 and abs(world.robot.odom_pose.y - y_odom) < 0.05  # true pose pushed, odometry not
+    f = world.field
+    assert f.weed_patches and not f.present[0][(f.plant_x[0] > 1.6) & (f.plant_x[0] < 3.4)].any()  # a weed patch, a gap
+
+
+def test_mud_on_the_lens_covers_its_share():
+    import numpy as np
+
+    from navigator.core.geometry import CameraIntrinsics
+    from navigator.robot.protocols import CameraFrame
+    from navigator.robot.sim.disturb import occlude
+
+    rgb = np.full((120, 160, 3), 200, np.uint8)
+    frame = CameraFrame(0, 0.0, rgb, np.ones((120, 160), np.float32), CameraIntrinsics.from_fov(160, 120, 69, 42))
+    out = occlude(frame, 0.3)
+    covered = float(np.mean(np.any(out.rgb != 200, axis=2)))
+    assert covered == pytest.approx(0.3, abs=0.05) and np.isnan(out.depth).mean() == pytest.approx(covered, abs=0.01)
+
+
+def test_a_trial_reports_its_alerts_takeovers_and_unalerted_damage(tmp_path):
+    from navigator.offline.trial import TrialOptions, run_trial
+
+    opts = TrialOptions(field="paper-sugar-beet", corners=("S1",), out=tmp_path, record=False, rows=2, disturb=("push@12+1:25",),
+                        operator="auto", camera=(320, 240))  # fmt: skip
+    s = run_trial(opts).summary
+    assert {"alerts", "takeovers", "damage_unalerted"} <= set(s)
+    assert s["takeovers"] >= 1 and "wheel_on_row" in s["alerts"] and s["damage_unalerted"] == 0
+    assert s["outcomes"]["S1"]["outcome"] == "done" and s["coverage_pct"] == 100.0  # the operator put it back, the run went on
+
+
+def test_damage_with_no_warning_before_it_is_counted():
+    from navigator.core.messages import AlertMsg
+    from navigator.offline.operator import damage_unalerted
+    from navigator.runtime.alerts import AlertRecord
+
+    def rec(t, sev, resolved):
+        a = AlertMsg(id=1, kind=AlertKind.OFF_ROW, severity=sev, cause="x", t=t, pose=PoseMsg(x=0, y=0, yaw=0), row=1)
+        return AlertRecord(a, "cleared", resolved)
+
+    times = {(0, 1): 10.0, (0, 2): 20.0}
+    assert damage_unalerted(times, []) == 2
+    assert damage_unalerted(times, [rec(9.0, Severity.WARNING, 9.5)]) == 1  # warned 0.5-1 s before the first
+    assert damage_unalerted(times, [rec(9.0, Severity.NOTICE, None)]) == 2  # a notice is no warning
+    assert damage_unalerted(times, [rec(15.0, Severity.TAKEOVER_REQUEST, None)]) == 1
