@@ -25,9 +25,10 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from navigator import __version__
 from server import deps
 from server.deps import ServeSettings, Views
+from server.fields import FieldStore
 from server.guards import Guards
 from server.memory import trim_forever
-from server.routes import control, field, recordings, state
+from server.routes import control, field, jobs, recordings, state
 from server.routes.state import state_json
 from server.runs import RunStore
 from server.supervisor import Supervisor
@@ -109,6 +110,7 @@ def create_app(settings: ServeSettings, supervisor: Supervisor | None = None, sc
     app = FastAPI(title="rownav supervisor", version=__version__, lifespan=lifespan)
     app.add_middleware(Guards)
     app.state.supervisor, app.state.settings, app.state.store, app.state.views = sup, settings, store, views
+    app.state.fields = FieldStore(store.root)
     app.state.closing = threading.Event()  # set at shutdown: the streams end
 
     @app.exception_handler(StarletteHTTPException)
@@ -126,11 +128,16 @@ def create_app(settings: ServeSettings, supervisor: Supervisor | None = None, sc
     async def invalid_request(request: Request, exc: RequestValidationError) -> JSONResponse:
         # the errors without the offending input (it may be NaN, which JSON cannot carry)
         detail = [
-            {"loc": list(e.get("loc", ())), "msg": e.get("msg", "invalid"), "type": e.get("type", "value_error")} for e in exc.errors()
+            {
+                "loc": list(e.get("loc", ())),
+                "msg": str(e.get("msg", "invalid")).removeprefix("Value error, "),
+                "type": e.get("type", "value_error"),
+            }
+            for e in exc.errors()
         ]
         return JSONResponse({"detail": detail}, status_code=422)
 
-    for r in (state.router, control.router, recordings.router, field.router):
+    for r in (state.router, control.router, jobs.router, jobs.fields_router, recordings.router, field.router):
         app.include_router(r)
 
     @app.get("/", include_in_schema=False)

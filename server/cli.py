@@ -69,8 +69,9 @@ def settings_from(args: argparse.Namespace, data: Path, token: str, kind, option
     navigator = NavProcConfig(
         field=args.field,
         seed=args.seed,
-        direction=args.direction,
+        direction=None if args.direction in (None, "auto") else args.direction,
         rows=args.rows,
+        speed=args.speed,
         data=str(data),
         rerun_grpc_port=None if args.no_rerun else args.rerun_grpc_port,
         look=args.look,

@@ -10,6 +10,7 @@ from typing import Annotated
 
 from fastapi import Depends, Header, HTTPException, Request
 
+from server.fields import FieldStore
 from server.navproc import NavProcConfig
 from server.runs import RunStore
 from server.supervisor import Supervisor
@@ -50,6 +51,10 @@ async def supervisor(request: Request) -> Supervisor:  # async, as every depende
 
 async def store(request: Request) -> RunStore:
     return request.app.state.store
+
+
+async def fields(request: Request) -> FieldStore:
+    return request.app.state.fields
 
 
 async def settings(request: Request) -> ServeSettings:
@@ -101,6 +106,7 @@ async def lease_id(x_lease: str | None = Header(default=None)) -> str | None:
 
 SupervisorDep = Annotated[Supervisor, Depends(supervisor)]
 StoreDep = Annotated[RunStore, Depends(store)]
+FieldsDep = Annotated[FieldStore, Depends(fields)]
 SettingsDep = Annotated[ServeSettings, Depends(settings)]
 ViewsDep = Annotated[Views, Depends(views)]
 OperatorDep = Annotated[str, Depends(operator)]

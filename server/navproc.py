@@ -26,6 +26,7 @@ import numpy as np
 
 from navigator.presentation.record import encode_frame
 from server.channel import read_command, result_msg, run_msg, state_msg
+from server.ledger import FieldLedger
 from server.runs import recording_url
 
 
@@ -40,8 +41,9 @@ class NavProcConfig:
     camera: tuple[int, int] = (480, 360)
     fps: float = 10.0
     jpeg_quality: int = 75
-    direction: str | None = None
+    direction: str | None = None  # the serve command's job: the first turn, the rows, the in-row speed
     rows: int | None = None
+    speed: float | None = None
     record: bool = True
     rerun_grpc_port: int | None = None  # live rerun stream (None: off)
     rerun_host: str = "127.0.0.1"
@@ -66,7 +68,7 @@ META_EVERY_S = 5.0  # how often a run under way rewrites its run.json (duration,
 class RunRecorder:
     """One run: the rerun recording, the states for its figures, and its run.json."""
 
-    def __init__(self, store, field, cfg: NavProcConfig, robot, c_distance: float, live_stream=None) -> None:
+    def __init__(self, store, field, cfg: NavProcConfig, robot, c_distance: float, live_stream=None, job=None) -> None:
         from navigator.evaluate.trial import new_track_log
         from navigator.presentation.record import RerunRecorder
         from navigator.robot.body import RobotBody
@@ -96,6 +98,8 @@ class RunRecorder:
         self.latencies: list[float] = []  # ms, camera stamp to command on the wire (a robot on the wire)
         self._latency_frame: int | None = None
         self.t0: float | None = None
+        self.job = job  # the start's job (navigator.core.job.FieldJob), None without one
+        self.ledger = FieldLedger(store, self.id, job)
         store.write_meta(self.id, self.meta(outcome="running"))
         self._meta_written = time.monotonic()
 
@@ -108,6 +112,7 @@ class RunRecorder:
             "seed": self.cfg.seed,
             "duration_s": round(time.time() - self.started, 1),
             "rrd": recording_url(self.id) if self.cfg.record else None,
+            **self.ledger.meta(),
             **extra,
         }
 
@@ -138,7 +143,7 @@ class RunRecorder:
             self.latencies.append(state.latency_ms)  # once per frame steered on
             self._latency_frame = state.frame
         if time.monotonic() - self._meta_written >= META_EVERY_S:  # the list shows a run under way growing
-            self.store.write_meta(self.id, self.meta(outcome="running", rows_done=state.rows_done))
+            self.store.write_meta(self.id, self.meta(outcome="running", rows_done=state.rows_done, **self.ledger.progress(state)))
             self._meta_written = time.monotonic()
 
     def _thumbnails(self, state, jpeg: bytes | None) -> None:
@@ -149,6 +154,14 @@ class RunRecorder:
                 if jpeg is not None:
                     (self.folder / "alerts").mkdir(exist_ok=True)
                     (self.folder / "alerts" / f"{a.id}.jpg").write_bytes(jpeg)
+
+    def discard(self) -> None:
+        """A start refused: the run never was (its folder goes)."""
+        if self.rec is not None:
+            with contextlib.suppress(Exception):
+                self.rec.close()
+        self.rec = self.live = None  # the live stream is the process's: left open
+        self.store.delete(self.id)
 
     def note_intervention(self, kind: str, by: str, t: float | None) -> None:
         """An operator's act on the run (takeover, release, pause, resume, e-stop, stop)."""
@@ -193,10 +206,11 @@ class RunRecorder:
             extra["latency_p95_ms"] = round(float(np.percentile(self.latencies, 95)), 1)
         if self.damaged is not None:
             extra["crop_damage"] = len(self.damaged) - self.damaged_before
-        meta = self.meta(outcome=outcome, cause=cause, rows_done=state.rows_done, **extra)
+        meta = self.meta(outcome=outcome, cause=cause, rows_done=state.rows_done, **self.ledger.progress(state), **extra)
         alerts = [{**a, "thumbnail": (self.folder / "alerts" / f"{a['id']}.jpg").exists()} for a in alerts or []]
         meta.update(events=self.events, interventions=self.interventions, warnings=self.warnings, alerts=alerts)
         self.store.write_meta(self.id, meta)
+        self.ledger.learn(meta)
         return meta
 
     def with_figures(self, meta: dict, state) -> dict:
@@ -209,9 +223,10 @@ class RunRecorder:
         figures = {}
         try:
             figures = self.figures(state) if self.field is not None else {}
+            figures.update(self.ledger.combined(figures))
         except Exception as exc:  # the figures are a report, never a reason to lose the run
             figures = {"figures_error": str(exc)}
-        meta = {**meta, **final, **figures}
+        meta = {**meta, **final, **figures, **self.ledger.links()}
         with contextlib.suppress(Exception):  # the review's extra data never costs the run its summary
             self.store.write_review(self.id, self.review(figures.get("skipped_rows")))
         self.store.write_meta(self.id, meta)
@@ -265,10 +280,10 @@ class NavigatorLink:
         self.clock = time.monotonic  # what the start's grace is counted on
         self._fps_t, self._fps_n, self.fps = time.monotonic(), 0, 0.0
 
-    def new_run(self) -> RunRecorder:
+    def new_run(self, job=None) -> RunRecorder:
         """A run's recorder, begun now (its run.json says it is under way)."""
         sw = self.session.config.navigation.switch
-        run = RunRecorder(self.store, self.session.field, self.cfg, self.nav.robot, sw.robot_length + sw.clearance, self.live)
+        run = RunRecorder(self.store, self.session.field, self.cfg, self.nav.robot, sw.robot_length + sw.clearance, self.live, job)
         world = self.session.world
         run.damaged = world.damaged if world is not None else None  # the simulator's truth; None on a real robot
         run.damaged_before = len(run.damaged) if run.damaged is not None else 0
@@ -335,10 +350,13 @@ class NavigatorLink:
         if fresh:
             if self.run is not None and nav.state is not None:
                 self.end_run(nav.state)
-            self.run = self.new_run()
+            self.run = self.new_run(cmd.job)
         result = nav.submit(cmd)
         if fresh and not result.accepted:
+            self.run.discard()
             self.run = None
+        elif fresh:
+            self.run.ledger.link_resumed()
         elif result.accepted and self.run is not None and cmd.type in INTERVENTIONS:
             self.run.note_intervention(cmd.type, cmd.source, nav.state.t if nav.state is not None else None)
         return result
@@ -419,7 +437,7 @@ def make_session(cfg: NavProcConfig):
     from navigator.runtime.session import navigator_config, open_session
 
     job = RobotJob(field=cfg.field, seed=cfg.seed, corner=cfg.corner, camera=cfg.camera, look=cfg.look)
-    config = navigator_config(cfg.fps, cfg.direction, cfg.rows, always_capture=True)
+    config = navigator_config(cfg.fps, cfg.direction, cfg.rows, always_capture=True, speed=cfg.speed)
     return open_session(cfg.robot_kind(), job, cfg.robot_options, config)
 
 

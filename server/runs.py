@@ -9,6 +9,8 @@ import re
 import time
 from pathlib import Path
 
+from server.ledger import resume_at
+
 log = logging.getLogger("rownav.runs")
 
 RUN_LISTS = ("events", "interventions", "warnings", "alerts")  # what a run's summary lists, left out of the runs list
@@ -77,6 +79,7 @@ class RunStore:
         m.setdefault("events", [])
         m.setdefault("interventions", [])
         m.setdefault("warnings", [])
+        m["resume_at"] = resume_at(m)
         review = folder / "review.json"
         m["review"] = self.read_meta(review) if review.is_file() else None
         return m
@@ -157,6 +160,7 @@ class RunStore:
             for k in RUN_LISTS:  # the list stays light: the review page has them
                 if k in m:
                     m[f"{k}_n"] = len(m.pop(k) or [])
+            m["resume_at"] = resume_at(m)
             out.append(m)
         return out
 

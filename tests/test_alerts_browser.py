@@ -73,6 +73,18 @@ def _back_on_the_row(srv, steer, timeout: float = 40.0) -> None:
     raise AssertionError("not back on the row")
 
 
+def _finishes_the_row(srv, timeout: float = 180.0) -> None:
+    """The automation goes on after the release and finishes the row (the state says why not)."""
+    t0, s = time.monotonic(), {}
+    while time.monotonic() - t0 < timeout:
+        s = srv.state()
+        if s["rows_done"] >= 1:
+            return
+        time.sleep(0.5)
+    keys = ("mode", "stage", "cause", "alerts", "pose_true", "sim_time", "help_needed")
+    raise AssertionError(f"the row was not finished: { {k: s.get(k) for k in keys} }")
+
+
 def test_an_alert_reaches_the_operator_who_takes_over_with_the_keyboard(run):
     srv, page = run
     a = _alerted(srv, page)
@@ -101,7 +113,7 @@ def test_an_alert_reaches_the_operator_who_takes_over_with_the_keyboard(run):
     page.keyboard.up("ArrowUp")
     page.click("#btn-release")
     wait_for(lambda: srv.state()["mode"] == "auto", timeout=10)
-    wait_for(lambda: srv.state()["rows_done"] >= 1, timeout=120, interval=0.5)  # the automation finished the row
+    _finishes_the_row(srv)
 
 
 def test_the_operator_takes_over_with_a_gamepad(run):
@@ -130,6 +142,6 @@ def test_the_operator_takes_over_with_a_gamepad(run):
     buttons(**{"0": True})  # A again: release
     wait_for(lambda: srv.state()["mode"] == "auto", timeout=10)
     buttons(**{"0": False})
-    wait_for(lambda: srv.state()["rows_done"] >= 1, timeout=120, interval=0.5)
+    _finishes_the_row(srv)
     buttons(**{"1": True})  # B: the e-stop
     wait_for(lambda: srv.state()["mode"] == "estop", timeout=5)

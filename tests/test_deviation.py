@@ -194,12 +194,12 @@ def test_mud_on_the_lens_covers_its_share():
 def test_a_trial_reports_its_alerts_takeovers_and_unalerted_damage(tmp_path):
     from navigator.offline.trial import TrialOptions, run_trial
 
-    opts = TrialOptions(field="paper-sugar-beet", corners=("S1",), out=tmp_path, record=False, rows=2, disturb=("push@12+1:25",),
+    opts = TrialOptions(field="paper-sugar-beet", corners=("S1",), out=tmp_path, record=False, stop_after=2, disturb=("push@12+1:25",),
                         operator="auto", camera=(320, 240))  # fmt: skip
     s = run_trial(opts).summary
     assert {"alerts", "takeovers", "damage_unalerted"} <= set(s)
     assert s["takeovers"] >= 1 and "wheel_on_row" in s["alerts"] and s["damage_unalerted"] == 0
-    assert s["outcomes"]["S1"]["outcome"] == "done" and s["coverage_pct"] == 100.0  # the operator put it back, the run went on
+    assert s["outcomes"]["S1"]["outcome"] == "stopped" and s["rows_traversed"] == 2  # the operator put it back, the run went on
 
 
 def test_damage_with_no_warning_before_it_is_counted():

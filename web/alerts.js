@@ -1,11 +1,12 @@
 // rownav alerts on the dashboard: the most severe active alert in a banner coloured by its
-// severity, with Take over and Acknowledge; a sound (Web Audio, enabled by the operator's first
+// severity, with Take over and Acknowledge (and an alert's own answers: continue or end the field); a sound (Web Audio, enabled by the operator's first
 // click, with a toggle); and, for an operator not looking, the tab's title, a browser
 // notification (permission asked on a click) and vibration. Plain ES module, no build step.
 const $ = (id) => document.getElementById(id);
 const TITLE = document.title;
 const RANK = { notice: 0, warning: 1, takeover_request: 2 };
 const LABEL = { notice: "notice", warning: "warning", takeover_request: "take over" };
+const CHOICE = { continue: "Continue the field", end: "End the field here" };
 
 export const sound = { ctx: null, on: localStorage.getItem("rownav-sound") !== "off", beeps: 0, timer: null, pattern: null };
 export const shownLog = [];  // {id, severity, shown_at, sent}: when each alert reached the screen (for the tests)
@@ -71,6 +72,7 @@ export function update(s) {
   $("alert-severity").textContent = LABEL[a.severity];
   $("alert-text").textContent = a.cause;  // text, never markup
   $("alert-ack").hidden = a.severity === "takeover_request" || a.acknowledged;
+  choices(a);
   $("alert-takeover").hidden = s.mode === "manual";
   const calling = !a.acknowledged;
   document.title = calling ? `${a.severity === "takeover_request" ? "⛔" : "⚠"} ${LABEL[a.severity]}: ${a.cause} · ${TITLE}` : TITLE;
@@ -78,6 +80,20 @@ export function update(s) {
   if (calling) notify(a);
   if (!shown || shown.id !== a.id || shown.severity !== a.severity) shownLog.push({ id: a.id, severity: a.severity, shown_at: Date.now() / 1000, sent: s.sent });
   shown = { id: a.id, severity: a.severity };
+}
+
+function choices(a) {
+  // the answers an alert offers, as buttons (rebuilt only when the alert changes)
+  const box = $("alert-choices");
+  const key = `${a.id}:${(a.choices || []).join(",")}`;
+  if (box.dataset.key === key) return;
+  box.dataset.key = key;
+  box.replaceChildren(...(a.choices || []).map((c) => {
+    const b = document.createElement("button");
+    b.type = "button"; b.className = `choice choice-${c}`; b.dataset.choice = c; b.textContent = CHOICE[c] || c;
+    b.addEventListener("click", () => controls.api(`/api/alerts/${a.id}/choose`, { choice: c }));
+    return b;
+  }));
 }
 
 function toggleSound() {

@@ -3,6 +3,7 @@
 import { drawTramlines } from "/web/fieldmap.js";
 import { initAlerts, shownLog, sound, update as showAlerts } from "/web/alerts.js";
 import { initGamepad, pad as gamepad } from "/web/gamepad.js";
+import { initJob, openForm, resumeFromUrl, resumeJob, update as showProgress } from "/web/job.js";
 
 const $ = (id) => document.getElementById(id);
 const state = { last: null, field: null, track: [], timeline: [], plots: [], config: null, teleop: null, manualMine: false };
@@ -75,7 +76,20 @@ async function api(path, body = null, quiet = false) {
     return null;
   }
 }
-$("btn-start").onclick = () => api("/api/start");
+async function post(path, body) {
+  // a command whose refusal the caller shows itself (the Start form): {ok, status, data}
+  if (!token()) { toast("enter the control token first", true); return null; }
+  try {
+    const headers = { "Authorization": `Bearer ${token()}`, "X-Operator": encodeURIComponent(operator), "Content-Type": "application/json" };
+    const r = await fetch(path, { method: "POST", headers, body: JSON.stringify(body) });
+    if (r.status === 401) { sessionStorage.removeItem("rownav-token"); showTokenState(); toast("wrong token", true); return null; }
+    return { ok: r.ok, status: r.status, data: await r.json().catch(() => ({})) };
+  } catch (err) {
+    toast(`supervisor unreachable: ${err}`, true);
+    return null;
+  }
+}
+$("btn-start").onclick = () => openForm();
 $("btn-pause").onclick = () => api("/api/pause");
 $("btn-resume").onclick = () => api("/api/resume");
 $("btn-stop").onclick = () => api("/api/stop");
@@ -84,7 +98,7 @@ $("btn-release").onclick = () => { stopTeleop(); api("/api/release"); };
 $("btn-estop").onclick = () => api("/api/estop");
 $("btn-estop-reset").onclick = () => api("/api/estop/reset");
 document.addEventListener("keydown", (e) => {
-  if (e.code === "Space" && e.target.tagName !== "INPUT") { e.preventDefault(); api("/api/estop"); }
+  if (e.code === "Space" && !["INPUT", "SELECT", "TEXTAREA"].includes(e.target.tagName)) { e.preventDefault(); api("/api/estop"); }
 });
 
 // ---- takeover pad: drives while held, stops on release -------------------------------------
@@ -133,7 +147,7 @@ function keyTeleop() {
   setTeleop(0.3 * Math.sign(v), 0.6 * Math.sign(w));
 }
 document.addEventListener("keydown", (e) => {
-  if (!(e.code in KEYMAP) || e.target.tagName === "INPUT") return;
+  if (!(e.code in KEYMAP) || ["INPUT", "SELECT", "TEXTAREA"].includes(e.target.tagName) || $("job-dialog").open) return;
   e.preventDefault();
   if (keys.has(e.code)) return;
   keys.add(e.code); keyTeleop(); beginTeleop();
@@ -203,6 +217,7 @@ function update(s) {
   $("direction").textContent = s.direction ? `${s.direction}${s.direction_source ? " (" + s.direction_source + ")" : ""}` : "–";
   $("event").textContent = s.event || "";
   showAlerts(s);
+  showProgress(s);
   const notice = s.notice;  // typed: its severity and message, never parsed from the text
   const warn = notice ? notice.message : "";
   $("warning").hidden = !warn; $("warning").textContent = warn ? `⚠ ${warn}` : ""; $("warning").title = warn;
@@ -437,7 +452,13 @@ async function recordings() {
       for (const v of cells) { const td = document.createElement("td"); td.textContent = v ?? "–"; tr.appendChild(td); }
       const td = document.createElement("td");
       if (r.rrd_bytes) { const a = document.createElement("a"); a.href = `/api/recordings/${encodeURIComponent(r.id)}`; a.textContent = size; td.appendChild(a); } else td.textContent = "–";
-      tr.appendChild(td); tb.appendChild(tr);
+      tr.appendChild(td);
+      const resume = document.createElement("td");  // a stopped field run goes on at its next row
+      if (r.resume_at != null && !r.resumed_by) {
+        const b = document.createElement("button"); b.type = "button"; b.className = "resume"; b.textContent = `resume at row ${r.resume_at}`;
+        b.addEventListener("click", () => openForm(resumeJob(r))); resume.appendChild(b);
+      }
+      tr.appendChild(resume); tb.appendChild(tr);
     }
   } catch (err) { /* the list is refreshed again later */ }
 }
@@ -458,12 +479,14 @@ async function boot() {
   recordings();
   setInterval(recordings, 10000);
   connect();
+  resumeFromUrl();
 }
 function toggleTakeover() {
   const s = state.last;
   if (s && s.mode === "manual" && lease()) { stopTeleop(); api("/api/release"); } else api("/api/takeover");
 }
 initAlerts({ api, takeover: () => api("/api/takeover") });
+initJob({ post, toast, config: () => state.config || {} });
 initGamepad({ api, setTeleop, beginTeleop, stopTeleop, toggleTakeover });
 window.rownav = { state, update, cameraStale, sound, gamepad, shownLog };  // for the browser console and the tests
 boot();

@@ -25,6 +25,35 @@ function figures(r) {
   for (const [k, v] of rows) { const tr = document.createElement("tr"); const th = document.createElement("th"); th.textContent = k; tr.appendChild(th); cell(tr, v); tb.appendChild(tr); }
 }
 
+function runLink(id) {
+  const a = document.createElement("a"); a.href = `/runs/${encodeURIComponent(id)}`; a.textContent = id; return a;
+}
+
+function fieldJob(r) {
+  // the job the run was started with, its progress, the runs it is linked to and their coverage together
+  const job = r.job || {}, p = r.progress || {};
+  const clock = (s) => (s == null ? null : `${Math.floor(s / 60)} min ${Math.round(s % 60)} s`);
+  const rows = [
+    ["saved field", job.field], ["job", Object.keys(job).length ? JSON.stringify(job) : "none (the serve command's defaults)"],
+    ["rows done", p.rows_done != null ? (p.rows_total != null ? `${p.rows_done} of ${p.rows_total}` : `${p.rows_done}`) : null],
+    ["area", p.area_ha != null ? `${p.area_ha.toFixed(3)} ha` : null], ["elapsed", clock(p.elapsed_s)],
+    ["speed (mean)", p.speed_mps != null ? `${p.speed_mps.toFixed(2)} m/s` : null],
+    ["first turn", r.first_turn ? `${r.first_turn}${p.first_turn_by ? ` (${p.first_turn_by})` : ""}` : null],
+    ["last row by", p.last_row_by],
+    ["combined coverage", r.combined ? `${r.combined.coverage_pct} % (${r.combined.rows_traversed} / ${r.combined.rows_total} rows, runs ${r.combined.runs.join(", ")})` : null],
+  ];
+  const tb = $("field-job").querySelector("tbody"); tb.replaceChildren();
+  for (const [k, v] of rows) { const tr = document.createElement("tr"); const th = document.createElement("th"); th.textContent = k; tr.appendChild(th); cell(tr, v); tb.appendChild(tr); }
+  for (const [k, id] of [["resumes run", r.resumes], ["resumed by run", r.resumed_by]]) {
+    if (!id) continue;
+    const tr = document.createElement("tr"); const th = document.createElement("th"); th.textContent = k;
+    const td = document.createElement("td"); td.appendChild(runLink(id)); tr.append(th, td); tb.appendChild(tr);
+  }
+  const link = $("resume-link");
+  link.hidden = r.resume_at == null || !!r.resumed_by;
+  if (r.resume_at != null) { link.textContent = `resume at row ${r.resume_at}`; link.href = `/?resume=${encodeURIComponent(r.id)}`; }
+}
+
 function interventions(r) {
   const tb = $("interventions").querySelector("tbody"); tb.replaceChildren();
   for (const i of r.interventions || []) {
@@ -176,7 +205,7 @@ async function boot() {
       }
     } catch (e) { /* the viewer link is optional */ }
   }
-  figures(run); interventions(run); alerts(run); events(run); drawMap(); drawPlots();
+  figures(run); fieldJob(run); interventions(run); alerts(run); events(run); drawMap(); drawPlots();
   document.body.dataset.ready = "1";
 }
 boot();

@@ -42,6 +42,7 @@ class DeviationConfig:
     wheel_warn_s: float = 2.0  # a wheel predicted to cross the row within this: a warning
     wheel_takeover_s: float = 0.8  # within this: a takeover request
     drift_min_rate: float = 0.12  # m/s: the straddled row moving across faster than the camera's noise makes it seem to
+    drift_t: float = 3.0  # ...and by this many standard errors of the fitted rate (a steady drift, not the jitter)
     stuck_speed: float = 0.02  # m/s the wheels measure below while driven...
     stuck_command: float = 0.1  # ...at least this
     stuck_warn_s: float = 1.5
@@ -198,14 +199,22 @@ class DeviationMonitor:
         return [Candidate(AlertKind.WHEEL_ON_ROW, sev, cause)]  # fmt: skip
 
     def _drift_rate(self) -> float | None:
-        """m/s the straddled row moves across the robot (least squares over the last 0.6 s)."""
+        """m/s the straddled row moves across the robot (least squares over the last 0.6 s), or
+        None where the samples do not show a steady drift: the camera's jitter on a row (a real
+        field's image: a few cm frame to frame) fits a slope too, but one its scatter explains."""
         d = self._drift
         if len(d) < 4 or d[-1][0] - d[0][0] < 0.25:
             return None
         n = len(d)
         mt, my = sum(p[0] for p in d) / n, sum(p[1] for p in d) / n
         var = sum((p[0] - mt) ** 2 for p in d)
-        return sum((p[0] - mt) * (p[1] - my) for p in d) / var if var > 1e-9 else None
+        if var <= 1e-9:
+            return None
+        rate = sum((p[0] - mt) * (p[1] - my) for p in d) / var
+        residual = sum((p[1] - my - rate * (p[0] - mt)) ** 2 for p in d) / (n - 2)
+        if abs(rate) < self.config.drift_t * math.sqrt(residual / var):
+            return None
+        return rate
 
     def _stuck(self, s: DeviationSignals) -> list[Candidate]:
         c = self.config

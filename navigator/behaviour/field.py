@@ -21,24 +21,25 @@ user-given direction and row count override O_F's.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import Enum
 from typing import Protocol
 
 import numpy as np
 
 from navigator.behaviour.deviation import DeviationSignals
-from navigator.behaviour.following import RowFollowing
+from navigator.behaviour.field_end import FieldEnds, HeadlandQuestion
+from navigator.behaviour.following import RowEnd, RowFollowing
 from navigator.behaviour.row_line import RowPrior
 from navigator.behaviour.switch.machine import RowSwitcher, fit_state, planned_path
 from navigator.behaviour.switch.plan import RowSwitchConfig, SwitchPlan
 from navigator.behaviour.switch.supervisor import Senses, SwitchSupervisor
 from navigator.behaviour.views import GroundView, RowView
-from navigator.behaviour.votes import RowsBeside, last_row_evidence, not_the_edge, opposite
+from navigator.behaviour.votes import RowsBeside, opposite
 from navigator.control.row_following import RowFollower, RowFollowingConfig
 from navigator.core.events import Event, Failure, FieldComplete, OperatorWarning, RowDone
 from navigator.core.geometry import CameraIntrinsics, CameraMount, Line2D
-from navigator.core.messages import Behaviour
+from navigator.core.messages import Behaviour, Choice
 from navigator.perception.orientation import OrientationConfig
 from navigator.perception.pipeline import Detection
 from navigator.robot.protocols import CameraFrame, Pose2D, VelocityCommand
@@ -58,6 +59,8 @@ class FieldNavigationConfig:
     switch: RowSwitchConfig = field(default_factory=RowSwitchConfig)
     initial_turn: str = "auto"  # "auto" (O_F), "left" or "right"
     rows: int | None = None  # rows to cover; None: stop at the row O_F marks as the last
+    start_row: int = 1  # the row (1-based) the robot starts at: rows are counted from it
+    strip_min_frames: int = 3  # no count: O_F's edge with rows beyond a bare strip on this many frames is a question
     eor_trigger: float = 2.8  # m from the robot centre to the EOR at which the switch starts
     eor_window: int = 8  # frames in the EOR vote
     eor_confirm: int = 5  # of which this many must agree
@@ -116,6 +119,7 @@ class FieldStatus:
     eor_along: float | None = None  # where this frame saw the row's end, along the row
     steer_saturated: bool = False  # the row follower's steering at its limit
     help_needed: str | None = None  # the automation holds and asks the operator (a row lost)
+    question: str | None = None  # the automation holds at a row's end for the operator's answer (continue or end)
 
 
 @dataclass(frozen=True)
@@ -134,6 +138,17 @@ class FieldOutput:
         return warnings[-1] if warnings else None
 
 
+@dataclass(frozen=True)
+class PendingEnd:
+    """A row's end held for the operator's answer, with what its switch will begin from."""
+
+    question: HeadlandQuestion
+    end: RowEnd
+    frame: CameraFrame | None
+    det: Detection | None
+    choice: Choice | None = None
+
+
 class FieldNavigator:
     def __init__(
         self,
@@ -144,6 +159,8 @@ class FieldNavigator:
     ) -> None:
         if config.initial_turn not in ("auto", "left", "right"):
             raise ValueError("initial_turn must be auto, left or right")
+        if config.start_row > 1 and config.initial_turn == "auto":
+            raise ValueError("a start inside the field (start_row > 1) needs the first turn: O_F finds it only at the field's edge")
         c = self.config = config
         self.ground = GroundView(intrinsics, mount)
         if similarity is None:
@@ -159,11 +176,14 @@ class FieldNavigator:
         self.switching = SwitchSupervisor(c.switch, c.reentry_gate, c.row_prior_heading_gate_deg, senses)
         self.outcome: Outcome | None = None
         self.failure: str | None = None
-        self.first_side: str | None = None if c.initial_turn == "auto" else c.initial_turn
-        if self.first_side:
-            self.status.direction, self.status.direction_source = self.first_side, "user"
+        self.ends = FieldEnds(c)
+        self.pending: PendingEnd | None = None  # a row's end waiting for the operator's answer
+        self.status.row_index = self.ends.first_index
+        if self.ends.first_side:
+            self.status.direction, self.status.direction_source = self.side_for_row(self.status.row_index), "user"
         self.row_start: tuple[float, float] | None = None
         self.row_length: float | None = None
+        self.headland_used: float | None = None  # m the turns went beyond the rows' ends (odometry)
         self.bottom_view = self.ground.bottom_view()
 
     # -- the parts, for callers that look in ---------------------------------------------------
@@ -185,10 +205,12 @@ class FieldNavigator:
         sw = self.switcher
         return planned_path(sw, pose) if sw is not None else []
 
+    @property
+    def first_side(self) -> str | None:
+        return self.ends.first_side
+
     def side_for_row(self, row_index: int) -> str | None:
-        if self.first_side is None:
-            return None
-        return self.first_side if row_index % 2 == 0 else opposite(self.first_side)
+        return self.ends.side_for_row(row_index)
 
     # -- per-row bookkeeping ---------------------------------------------------------------
     def start_row(self, prior: RowPrior | None, start: tuple[float, float] | None = None) -> None:
@@ -240,6 +262,8 @@ class FieldNavigator:
     def step(self, dt: float, pose: Pose2D, frame: CameraFrame | None, det: Detection | None) -> FieldOutput:
         if self.outcome is not None:
             return self._output(VelocityCommand.stop(), False, [])
+        if self.pending is not None:
+            return self._step_pending(pose)
         if self.switching.active:
             return self._step_switching(dt, pose, frame, det, [])
         return self._step_following(dt, pose, frame, det)
@@ -252,7 +276,7 @@ class FieldNavigator:
         st.behaviour, st.fsm_state = Behaviour.ROW_FOLLOWING, None
         if self.row_start is None:
             self.row_start = (pose.x, pose.y)
-            if st.row_index == 0 and self.following.row_line.prior is None:
+            if st.row_index == self.ends.first_index and self.following.row_line.prior is None:
                 # the robot is set down at the start of the first row, roughly along it: until the
                 # row is seen, a row far to the side of the robot or across its heading is a neighbour
                 self.following.row_line.prior = RowPrior(pose.yaw, (pose.x, pose.y), c.start_gate, c.start_heading_gate_deg)
@@ -263,73 +287,57 @@ class FieldNavigator:
         if step.lost is not None:  # the run holds and asks its operator; it goes on after a takeover or a resume
             return self._output(VelocityCommand.stop(), True, step.events)
         if step.end is not None:
-            end = step.end
-            return self._start_switch(pose, frame, det, end.view, end.along, end.heading, end.line, step.events)
+            return self._row_end(pose, frame, det, step.end, step.events)
         return self._output(step.cmd, True, step.events)
 
-    def _is_last_row(self, side: str) -> bool:
-        c, idx = self.config, self.status.row_index
-        if c.rows is not None:
-            return idx >= c.rows - 1
-        # the first row starts at an edge and turns away from it; later, the edge on the turn side,
-        # unless the rows beside this one show the field going on there
-        vote = self.following.turn_vote
-        return idx > 0 and vote.edge_on(side) and not_the_edge(side, vote, self.beside, c.gappy_row_share) is None
-
-    def _start_switch(self, pose, frame, det, view: RowView | None, end_along: float, heading: float, line: Line2D | None, events):
-        st, c = self.status, self.config
-        if self.first_side is None:
-            vote = self.following.turn_vote
-            self.first_side, v = vote.first_turn(), vote.votes
-            if self.first_side is None:
-                return self._fail(
-                    f"turn direction unknown: O_F saw no field edge in the first row (left {v.get('left', 0)}, "
-                    f"right {v.get('right', 0)}, none {v.get('none', 0)} frames); give the direction",
-                    events,
-                )
-            st.direction_source = "O_F"
-            events.append(Event(f"initial turn {self.first_side} (O_F, {v[self.first_side]}/{vote.frames} frames)"))
+    def _row_end(self, pose, frame, det, end: RowEnd, events: list[Event]) -> FieldOutput:
+        """The row's end is in reach: the first turn (O_F's, or the job's checked against O_F),
+        then the last row or the switch, or a question for the operator (the robot holds)."""
+        st = self.status
+        if self.ends.first_side is None or st.row_index == 0:
+            told, failure = self.ends.first_turn(st.row_index, self.following.turn_vote)
+            events.extend(told)
+            if failure is not None:
+                return self._fail(failure, events)
+            st.direction_source = "O_F" if self.ends.first_turn_by == "o_f" else "user"
         side = self.side_for_row(st.row_index)
         assert side is not None
-        finish = self._is_last_row(side)
-        if finish and c.rows is None:
-            events.extend(last_row_evidence(st.row_index, side, self.following.turn_vote, self.beside, c.beyond_last_share))
-        rows_across = 1 if finish else self.beside.rows_to_next(side)
-        vote = self.following.turn_vote
-        vetoed = not_the_edge(side, vote, self.beside, c.gappy_row_share) if c.rows is None and st.row_index > 0 else None
-        if not finish and vote.edge_on(side) and vetoed is not None:
-            events.append(vetoed)
-        elif rows_across > 1:
-            beyond = f"a row {rows_across} spacings across"
-            events.append(Event(f"no row beside this one on the {side}, {beyond}: an unsown row (tramline) to cross"))
+        call = self.ends.call(st.row_index, side, self.following.turn_vote, self.beside)
+        events.extend(call.events)
+        if call.question is not None:
+            self.pending = PendingEnd(call.question, end, frame, det)
+            st.question = call.question.cause
+            return self._output(VelocityCommand.stop(), False, events)
+        return self._start_switch(pose, frame, det, end, side, call.finish, call.rows_across, events)
+
+    def answer(self, choice: Choice) -> bool:
+        """The operator's answer to the row end's question; False when none is asked."""
+        if self.pending is None or self.pending.choice is not None:
+            return False
+        self.pending = replace(self.pending, choice=Choice(choice))
+        return True
+
+    def _step_pending(self, pose: Pose2D) -> FieldOutput:
+        """Held at a row's end for the operator's answer; once given, the switch (or the exit) begins."""
+        p = self.pending
+        assert p is not None
+        if p.choice is None:
+            return self._output(VelocityCommand.stop(), False, [])
+        self.pending, self.status.question = None, None
+        call = self.ends.answer(p.question, p.choice, self.status.row_index, self.beside)
+        return self._start_switch(pose, p.frame, p.det, p.end, p.question.side, call.finish, call.rows_across, list(call.events))
+
+    def _start_switch(self, pose, frame, det, end: RowEnd, side: str, finish: bool, rows_across: int, events: list[Event]):
+        st = self.status
         if self.row_length is None:
-            self.row_length = st.row_length = end_along
-        # along-row coordinates of the switch are measured from the row-line point nearest the start line
-        through = Line2D(heading, line.point if line else (pose.x, pose.y))
-        origin = through.at(through.along(self.row_start or (pose.x, pose.y)))
-        spacing = self.row_spacing
-        reference = frame is not None and view is not None and view.eor_y is not None
-        if reference:
-            self.similarity.set_reference(frame.rgb, view.eor_y * frame.rgb.shape[0] / view.height)
-        plan = SwitchPlan(
-            side=side,
-            row_heading=heading,
-            origin=origin,
-            eor_along=end_along,
-            bottom_view=self.bottom_view,
-            finish=finish,
-            fallback_dr=self.switching.fallback_dr(spacing),
-            spacing=spacing,
-            reference=reference,
-            cross_scale=self.switching.cross_scale(),
-            rows_across=rows_across,
-        )
+            self.row_length = st.row_length = end.along
+        plan = switch_plan(self, pose, frame, end, side, finish, rows_across)
         self.switching.begin(plan)
-        dist = end_along - self._along(pose, heading)
-        apart = f" (rows {spacing:.2f} m apart)" if spacing is not None and not finish else ""
+        dist = end.along - self._along(pose, end.heading)
+        apart = f" (rows {plan.spacing:.2f} m apart)" if plan.spacing is not None and not finish else ""
         events.append(Event(f"EOR at {dist:.1f} m: {'last row' if finish else 'switching ' + side}{apart}"))
         st.direction = side
-        return self._step_switching(0.0, pose, frame, det, events, view)
+        return self._step_switching(0.0, pose, frame, det, events, end.view)
 
     def _step_switching(self, dt, pose, frame, det, events: list[Event], view: RowView | None = None) -> FieldOutput:
         sw, st = self.switcher, self.status
@@ -345,6 +353,7 @@ class FieldNavigator:
         out = result.output
         st.fsm_state = sw.state.value if sw.active else None
         st.d_r = sw.d_r
+        self.headland_used = max(self.headland_used or 0.0, sw.row_line.along(pose) - sw.plan.eor_along)
         if out.event:
             events.append(Event(out.event))
         if out.warning:
@@ -384,6 +393,31 @@ class FieldNavigator:
         return self._output(VelocityCommand.stop(), False, [*events, Failure(cause)])
 
 
+def switch_plan(nav: FieldNavigator, pose: Pose2D, frame, end: RowEnd, side: str, finish: bool, rows_across: int) -> SwitchPlan:
+    """The row switch from this row's end (the frame at the end is the similarity's reference)."""
+    view, line, heading = end.view, end.line, end.heading
+    # along-row coordinates of the switch are measured from the row-line point nearest the start line
+    through = Line2D(heading, line.point if line else (pose.x, pose.y))
+    origin = through.at(through.along(nav.row_start or (pose.x, pose.y)))
+    spacing = nav.row_spacing
+    reference = frame is not None and view is not None and view.eor_y is not None
+    if reference:
+        nav.similarity.set_reference(frame.rgb, view.eor_y * frame.rgb.shape[0] / view.height)
+    return SwitchPlan(
+        side=side,
+        row_heading=heading,
+        origin=origin,
+        eor_along=end.along,
+        bottom_view=nav.bottom_view,
+        finish=finish,
+        fallback_dr=nav.switching.fallback_dr(spacing),
+        spacing=spacing,
+        reference=reference,
+        cross_scale=nav.switching.cross_scale(),
+        rows_across=rows_across,
+    )
+
+
 def in_row(nav: FieldNavigator) -> bool:
     """The robot is in a row: following it, or leaving it while its end is still ahead."""
     st, sw = nav.status, nav.switcher
@@ -404,10 +438,13 @@ def deviation_signals(nav: FieldNavigator, t: float, det: Detection | None) -> D
     rows: list[tuple[float, float]] = []
     if st.lateral_m is not None and st.heading_error_deg is not None:
         rows.append((st.lateral_m, st.heading_error_deg))
-    if det is not None and det.line.found:  # TSM's row as seen, whether or not it is taken for the followed one
+    if det is not None and det.line.found:  # TSM's row as seen, whether or not it is taken for the followed one...
         seen = nav.ground.row_pose(RowView(det.line, det.mask_line, det.eor_y, "tsm", det.width, det.height))
-        if seen is not None:
-            rows.append((seen.lateral_offset, math.degrees(seen.heading_error)))
+        turned = math.degrees(seen.heading_error) if seen is not None else 0.0
+        # ...but a line turned across the rows while the followed row is in view is TSM's mistake (a real
+        # field's image: a slanted line between the rows), not a row the wheels will meet
+        if seen is not None and (not rows or abs(turned) <= nav.config.row_heading_gate_deg):
+            rows.append((seen.lateral_offset, turned))
     return DeviationSignals(
         t=t,
         in_row=in_row(nav),

@@ -53,18 +53,51 @@ class RowsBeside:
     they give the row spacing; summed over one row, they show a row beyond it, and where the
     next row lies: one spacing across, or beyond a bare strip (a tramline's unsown rows)."""
 
-    def __init__(self, empty_share: float = 0.25, present_share: float = 0.3) -> None:
+    def __init__(self, empty_share: float = 0.25, present_share: float = 0.3, faint_share: float = 0.1) -> None:
         self.field: np.ndarray | None = None
         self.row: np.ndarray | None = None
         self.empty_share = empty_share  # a line with less than this share of the central row's pixels holds no row
         self.present_share = present_share  # one with at least this share holds a row
+        self.faint_share = faint_share  # in one frame, a row beyond a bare strip with this share is seen (faintly)
+        self.strip_frames = {"left": 0, "right": 0}  # this row's frames that saw rows beyond a bare strip, by side
+        self.strip_across: dict[str, list[int]] = {"left": [], "right": []}  # and how many spacings across
 
     def new_row(self) -> None:
         self.row = None
+        self.strip_frames = {"left": 0, "right": 0}
+        self.strip_across = {"left": [], "right": []}
 
     def add(self, hist: np.ndarray) -> None:
         self.field = hist if self.field is None else self.field + hist
         self.row = hist if self.row is None else self.row + hist
+        spacing = self.spacing
+        if spacing is None:
+            return
+        for side in ("left", "right"):
+            k = self._strip_in_frame(hist, spacing, side)
+            if k is not None:
+                self.strip_frames[side] += 1
+                self.strip_across[side].append(k)
+
+    def _strip_in_frame(self, hist: np.ndarray, spacing: float, side: str) -> int | None:
+        """Spacings across to a row seen (however faintly) beyond a bare line beside the row in one
+        frame, or None. On real images the network marks the rows beyond a tramline only faintly:
+        their sum over the row may stay under ``present_share`` while single frames show them."""
+        central, across = masses_across(hist, spacing, side)
+        if central <= 0 or len(across) < 2 or across[0] >= self.empty_share * central:
+            return None
+        for k, mass in enumerate(across[1:], start=2):
+            if mass >= self.faint_share * central:
+                return k
+        return None
+
+    def strip_beyond(self, side: str) -> tuple[int, int] | None:
+        """(frames, spacings across) of the rows seen beyond a bare strip on ``side`` in this
+        row, or None where no frame saw any."""
+        n = self.strip_frames[side]
+        if n == 0:
+            return None
+        return n, int(np.median(self.strip_across[side]))
 
     @property
     def spacing(self) -> float | None:

@@ -67,8 +67,24 @@ def check_look(look: str) -> None:
 
 
 def add_coverage_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--direction", choices=["left", "right"], default=None, help="initial turn (default: from O_F)")
-    p.add_argument("--rows", type=int, default=None, help="rows to cover (default: the last row is found by O_F)")
+    p.add_argument("--first-turn", "--direction", dest="direction", choices=["auto", "left", "right"], default=None,
+                   help="the turn at the end of row 1 (default auto: O_F finds it in the first row)")  # fmt: skip
+    p.add_argument("--rows", type=int, default=None,
+                   help="rows in the field: it ends after this many, O_F checks (default: the last row is found by O_F)")  # fmt: skip
+
+
+def first_turn(args: argparse.Namespace) -> str | None:
+    """--first-turn as the navigator takes it: None for auto."""
+    return None if args.direction in (None, "auto") else args.direction
+
+
+def check_start_row(start_row: int, rows: int | None, turn: str | None) -> None:
+    if start_row < 1:
+        raise UsageError("--start-row must be at least 1")
+    if rows is not None and start_row > rows:
+        raise UsageError(f"--start-row {start_row} is beyond the field's --rows {rows}")
+    if start_row > 1 and turn is None:
+        raise UsageError("--start-row inside the field needs --first-turn left or right: O_F finds the first turn only at the field's edge")
 
 
 def check_rows(rows: int | None) -> None:

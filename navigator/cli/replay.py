@@ -17,6 +17,7 @@ from navigator.cli.common import (
     add_kind_options,
     check_rows,
     check_threads,
+    first_turn,
     kind_options,
     output_folder,
 )
@@ -49,9 +50,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
     detector = Detector(threads=args.threads or min(2, os.cpu_count() or 1))
     with tqdm(total=rec.total, desc="replay", unit="frame", file=sys.stderr) as bar:
-        result = replay(
-            rec, out, profile, args.direction, args.rows, detector=detector, progress=lambda i, n: bar.update(1), record=not args.no_record
-        )
+        turn, record = first_turn(args), not args.no_record
+        result = replay(rec, out, profile, turn, args.rows, detector=detector, progress=lambda i, n: bar.update(1), record=record)
     s = result.summary
     print(
         f"rownav: {s['frames']} frames replayed at {s['fps']} fps: row found on {s['row_found_pct']} %, "

@@ -34,6 +34,8 @@ def cmd_serve(args: argparse.Namespace) -> int:
         if v is not None and not (1 <= v <= 65535):
             raise UsageError(f"--{name.replace('_', '-')} must be a port number (1-65535)")
     check_rows(args.rows)
+    if args.speed is not None and not (0 < args.speed <= 10):
+        raise UsageError("--speed must be in (0, 10] m/s (and within the robot's limit, checked at the start)")
     check_look(args.look)
     data = output_folder(args.data, "--data")
     token = args.token or os.environ.get("ROWNAV_TOKEN")
@@ -95,6 +97,7 @@ def add_parser(sub) -> None:
     add_field_options(sv, "field seed")
     add_look_option(sv)
     add_coverage_options(sv)
+    sv.add_argument("--speed", type=float, default=None, help="m/s in the rows (default 0.3, as the paper; at most the robot's limit)")
     sv.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)")
     sv.add_argument("--port", type=int, default=8000, help="dashboard and API port (default 8000)")
     sv.add_argument("--token", default=None, help="control token (default: $ROWNAV_TOKEN, else a random one, printed once)")

@@ -12,6 +12,8 @@ from navigator.cli.common import (
     add_look_option,
     check_look,
     check_rows,
+    check_start_row,
+    first_turn,
     output_folder,
 )
 from navigator.evaluate.metrics import TRANSITIONS
@@ -34,7 +36,11 @@ def cmd_trial(args: argparse.Namespace) -> int:
     if args.fps <= 0 or args.fps > 60:
         raise UsageError("--fps must be in (0, 60]")
     check_rows(args.rows)
+    check_start_row(args.start_row, args.rows, first_turn(args))
+    if args.stop_after is not None and args.stop_after < 1:
+        raise UsageError("--stop-after must be at least 1")
     check_look(args.look)
+    resumes = _resumed_trial(args.resumes) if args.resumes else None
     if args.jobs is not None and args.jobs < 1:
         raise UsageError("--jobs must be at least 1")
     out = output_folder(args.out, "--out")
@@ -52,8 +58,11 @@ def cmd_trial(args: argparse.Namespace) -> int:
         out=out,
         camera=(w, h),
         fps=args.fps,
-        direction=args.direction,
+        direction=first_turn(args),
         rows=args.rows,
+        start_row=args.start_row,
+        stop_after=args.stop_after,
+        resumes=resumes,
         record=not args.no_record,
         jobs=args.jobs,
         look=args.look,
@@ -76,6 +85,23 @@ def cmd_trial(args: argparse.Namespace) -> int:
     return 0
 
 
+def _resumed_trial(path: str) -> dict:
+    """The trial.json of the run this one goes on from (its corners' skipped rows)."""
+    import json
+    from pathlib import Path
+
+    p = Path(path)
+    if p.is_dir():
+        p = p / "trial.json"
+    try:
+        data = json.loads(p.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise UsageError(f"--resumes {path}: not a trial.json ({exc})") from None
+    if not isinstance(data, dict) or not isinstance(data.get("corners_detail"), list):
+        raise UsageError(f"--resumes {path}: a trial.json has corners_detail (written with --out)")
+    return data
+
+
 def add_parser(sub) -> None:
     tr = sub.add_parser(
         formatter_class=Help,
@@ -90,6 +116,12 @@ def add_parser(sub) -> None:
     tr.add_argument("--out", required=True, metavar="DIR", help="folder for trial.json, trajectories.png and the .rrd recordings")
     tr.add_argument("--json", action="store_true", help="print one JSON object on stdout instead of the table")
     add_coverage_options(tr)
+    tr.add_argument("--start-row", type=int, default=1, metavar="K",
+                    help="start at the field run's row K (from the corner; needs --first-turn): rows are counted from it")  # fmt: skip
+    tr.add_argument("--stop-after", type=int, default=None, metavar="K",
+                    help="stop each corner's run once K rows are done (an operator's stop), to resume with --start-row K+1")  # fmt: skip
+    tr.add_argument("--resumes", metavar="TRIAL", default=None,
+                    help="the trial (its folder or trial.json) this one resumes: the combined coverage of both")  # fmt: skip
     tr.add_argument("--camera", default="320x240", help="camera resolution WxH (default 320x240)")
     tr.add_argument("--fps", type=float, default=10.0, help="camera frames (navigator steps) per second (default 10)")
     tr.add_argument("--jobs", type=int, default=None, help="parallel processes (default: one per core)")

@@ -54,3 +54,8 @@ class Failure(Event):
 
 def info(text: str) -> Event:
     return Event(text)
+
+
+@dataclass(frozen=True)
+class JobNotice(Event):
+    """The job and what the robot sees disagree, and the job is followed (a notice for the record)."""

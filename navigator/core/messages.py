@@ -13,6 +13,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, field_validator
 
+from navigator.core.job import FieldJob
+
 
 class Mode(str, Enum):
     IDLE = "idle"
@@ -82,6 +84,18 @@ class AlertKind(str, Enum):
     ROW_LOST = "row_lost"  # no row for longer than a gap: the operator is asked
     ROW_END = "row_end"  # the row's end, or the rows beside the last one, need a look
     REENTRY = "reentry"  # the next row not where the switch expected it
+    FIELD_END = "field_end"  # the job's row count and O_F disagree at a headland (or O_F's edge beside rows): the operator chooses
+    FIRST_TURN = "first_turn"  # the job's first turn is not the one O_F saw
+
+
+class Choice(str, Enum):
+    """An operator's answer to a headland's question (``AlertKind.FIELD_END``)."""
+
+    CONTINUE = "continue"  # the field goes on: switch to the next row
+    END = "end"  # the field ends here: leave the row and finish
+
+
+CHOICES: dict[AlertKind, tuple[Choice, ...]] = {AlertKind.FIELD_END: (Choice.CONTINUE, Choice.END)}  # the alerts that ask
 
 
 class _Cmd(BaseModel):
@@ -91,6 +105,7 @@ class _Cmd(BaseModel):
 
 class Start(_Cmd):
     type: Literal["start"] = "start"
+    job: FieldJob | None = None  # what the operator tells of the field (None: the configuration's defaults)
 
 
 class Stop(_Cmd):
@@ -146,8 +161,26 @@ class Acknowledge(_Cmd):
     alert: int
 
 
+class Choose(_Cmd):
+    """The operator's answer to an alert that asks (continue the field, or end it): a run held for
+    it goes on."""
+
+    type: Literal["choose"] = "choose"
+    alert: int
+    choice: Choice
+
+
+class Place(_Cmd):
+    """Set the robot down at the start of a row of the field run (a simulator's hand; a real robot
+    is driven there by takeover). Between runs only."""
+
+    type: Literal["place"] = "place"
+    row: int = Field(ge=1, le=10000)
+
+
 Command = Annotated[
-    Start | Stop | Pause | Resume | Takeover | Release | Teleop | EStop | EStopReset | Acknowledge, Field(discriminator="type")
+    Start | Stop | Pause | Resume | Takeover | Release | Teleop | EStop | EStopReset | Acknowledge | Choose | Place,
+    Field(discriminator="type"),
 ]
 _command_adapter: TypeAdapter = TypeAdapter(Command)
 
@@ -246,6 +279,25 @@ class AlertMsg(_State):
     fsm_state: str | None = Field(None, description="the switch state then (A..G), if switching")
     frame: int | None = Field(None, description="the camera frame it was raised on")
     acknowledged: bool = False
+    choices: list[Choice] = Field(default_factory=list, description="what the operator may answer (POST /api/alerts/{id}/choose)")
+
+
+class ProgressMsg(_State):
+    """How far the field is: rows done of the job's rows, the area, the time, the time left."""
+
+    rows_done: int = Field(description="rows of the field done (those before the start row included)")
+    rows_total: int | None = Field(None, description="the field's rows (the job's count; None: O_F decides the last row)")
+    start_row: int = Field(1, description="the row this run began at (1-based)")
+    area_ha: float | None = Field(None, description="hectares covered: rows done x row length x row spacing (None: not known yet)")
+    elapsed_s: float = Field(description="seconds of robot time since this run's start")
+    speed_mps: float = Field(description="this run's mean speed: the distance driven over the time elapsed")
+    time_left_s: float | None = Field(None, description="the rows left at this run's time per row so far (None: no row done or no count)")
+    row_length_m: float | None = Field(None, description="the row length, measured (or saved with the field)")
+    row_spacing_m: float | None = Field(None, description="the row spacing, measured (or saved with the field)")
+    headland_m: float | None = Field(None, description="how far beyond the rows' ends the turns went (measured)")
+    first_turn: Literal["left", "right"] | None = Field(None, description="the turn at the end of row 1, once known")
+    last_row_by: Literal["count", "o_f", "operator"] | None = Field(None, description="who decided the last row, once decided")
+    first_turn_by: Literal["job", "o_f"] | None = Field(None, description="who decided the first turn, once decided")
 
 
 class NavigatorState(_State):
@@ -282,3 +334,4 @@ class NavigatorState(_State):
     fault_sensor: Sensor | None = Field(None, description="which sensor that is")
     notice: OperatorNotice | None = Field(None, description="the warning above, typed: its severity and message")
     alerts: list[AlertMsg] = Field(default_factory=list, description="the alerts active now, most severe first")
+    progress: ProgressMsg | None = Field(None, description="the field's progress (None: no run yet)")

@@ -177,6 +177,17 @@ def coverage_summary(traversals_per_row: list[list[Traversal]], row_ids: list[in
     }
 
 
+def combined_coverage(rows_total: int, skipped: list[list[int]]) -> dict:
+    """The coverage of runs that share a field (one stopped, one resumed): a row is covered when
+    any of them traversed it, so the rows skipped are those every run skipped."""
+    left = set(skipped[0]) if skipped else set()
+    for s in skipped[1:]:
+        left &= set(s)
+    done = rows_total - len(left)
+    return {"rows_total": rows_total, "rows_traversed": done, "coverage_pct": 100.0 * done / rows_total if rows_total else 0.0,
+            "skipped_rows": sorted(left)}  # fmt: skip
+
+
 def _angle_deg(a: float) -> float:
     return math.degrees((a + math.pi) % (2 * math.pi) - math.pi)
 

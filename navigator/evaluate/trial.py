@@ -53,6 +53,9 @@ class CornerRecord:
     alerts: list[dict] = field(default_factory=list)  # every alert and its resolution
     takeovers: int = 0
     damage_unalerted: int = 0  # plants damaged with no warning or takeover request in the 2 s before
+    answers: dict[str, int] = field(default_factory=dict)  # the simulated operator's answers at headlands (continue, end)
+    last_row_by: str | None = None  # who decided the last row: count, o_f or operator (None: the run did not get there)
+    first_turn_by: str | None = None  # who decided the first turn: job or o_f
 
     def alert_counts(self) -> dict[str, dict[str, int]]:
         out: dict[str, dict[str, int]] = {}
@@ -220,8 +223,17 @@ def summarise(cfg, opts, records: list[CornerRecord], evals: list[CornerEvaluati
         "failures": _failures(records, evals),
         "recordings": [r.rrd for r in records if r.rrd],
         "paper": PAPER,
-        "options": {k: (list(v) if isinstance(v, tuple) else (str(v) if isinstance(v, Path) else v)) for k, v in asdict(opts).items()},
+        "options": _options(opts),
     }
+
+
+def _options(opts) -> dict:
+    """The trial's options as JSON (the resumed trial left out: its figures are in ``combined``)."""
+    out = {}
+    for k, v in asdict(opts).items():
+        if k != "resumes":
+            out[k] = list(v) if isinstance(v, tuple) else (str(v) if isinstance(v, Path) else v)
+    return out
 
 
 def _alert_counts(records: list[CornerRecord]) -> dict[str, dict[str, int]]:

@@ -1,13 +1,15 @@
 """A simulated operator (``rownav trial --operator auto``), so that trials measure the whole loop:
 asked to take over (a takeover request), it takes over, drives the robot back onto its row with
 the simulator's true pose (the operator's eyes), and releases; the automation goes on from where
-it left the robot. It also says which plants were damaged with no warning before them."""
+it left the robot. Asked at a headland whether the field goes on (the job's row count and O_F
+disagree), it answers from the field it sees: continue where a sown row lies beyond on the turn's
+side, else end. It also says which plants were damaged with no warning before them."""
 
 from __future__ import annotations
 
 import math
 
-from navigator.core.messages import Mode, NavigatorState, Release, Severity, Takeover, Teleop
+from navigator.core.messages import AlertMsg, Choice, Choose, Mode, NavigatorState, Release, Severity, Takeover, Teleop
 from navigator.robot.protocols import wrap_angle
 
 NAME = "operator (simulated)"
@@ -26,12 +28,31 @@ class SimOperator:
         self._since: float | None = None
         self._settled = 0
         self.manual: list[tuple[float, float | None]] = []  # (from, to): the stretches it drove by hand
+        self.answers: dict[str, int] = {}  # headland questions answered, by choice
+
+    @property
+    def interventions(self) -> int:
+        return self.takeovers + sum(self.answers.values())
 
     def __call__(self, s: NavigatorState) -> None:
-        if s.mode is Mode.PAUSED and any(a.severity is Severity.TAKEOVER_REQUEST for a in s.alerts):
+        asking = next((a for a in s.alerts if a.choices), None)
+        if s.mode is Mode.PAUSED and asking is not None:
+            self._answer(s, asking)
+        elif s.mode is Mode.PAUSED and any(a.severity is Severity.TAKEOVER_REQUEST for a in s.alerts):
             self._take_over(s)
         elif s.mode is Mode.MANUAL and s.manual_by == NAME:
             self._drive(s)
+
+    def _answer(self, s: NavigatorState, alert: AlertMsg) -> None:
+        """Whether the field goes on past this row: a sown row beyond it on the turn's side."""
+        p, f = self.world.robot.pose, self.world.field
+        i = int(f.nearest_row(p.x, p.y))
+        forward = math.cos(p.yaw) >= 0  # heading +x: left is +y, rows of higher index
+        step = 1 if (s.direction == "left") == forward else -1
+        beyond = [j for j in f.sown_rows if (j - i) * step > 0]
+        choice = Choice.CONTINUE if beyond else Choice.END
+        if self.nav.submit(Choose(alert=alert.id, choice=choice, source=NAME)).accepted:
+            self.answers[choice.value] = self.answers.get(choice.value, 0) + 1
 
     def _take_over(self, s: NavigatorState) -> None:
         if not self.nav.submit(Takeover(source=NAME)).accepted:

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from navigator.core.events import OperatorWarning
-from navigator.core.messages import SWITCH_POSITIONS, Behaviour, Mode, NavigatorState, RowSwitchState, Start
+from navigator.core.messages import SWITCH_POSITIONS, Behaviour, Mode, NavigatorState, RowSwitchState, Start, Stop
 from navigator.evaluate.trial import CornerRecord, evaluate_corner, json_default, new_track_log, summarise
 from navigator.offline.operator import damage_unalerted
 from navigator.robot.sim.world import CORNERS, corner_start
@@ -45,6 +45,9 @@ class TrialOptions:
     fps: float = 10.0
     direction: str | None = None  # user-given initial turn (None: O_F)
     rows: int | None = None  # user-given row count (None: O_F marks the last row)
+    start_row: int = 1  # the row the robot starts at (from the corner): rows are counted from it
+    stop_after: int | None = None  # an operator's stop once this many rows are done (rain, a battery): the run is resumable
+    resumes: dict | None = None  # the trial.json this one resumes: the summary gives their combined coverage
     record: bool = True
     image_every: int = 3
     jobs: int | None = None
@@ -142,9 +145,8 @@ def run_corner(opts: TrialOptions, corner: str) -> CornerRecord:
 
         return RerunRecorder(rrd, recording_id=f"trial-{f.config.name}-{opts.seed}-{corner}", image_every=opts.image_every, field=f)
 
-    session = sim_session(
-        opts.field, opts.seed, corner, opts.camera, opts.fps, opts.direction, opts.rows, recorder=recorder if rrd else None, look=opts.look
-    )
+    session = sim_session(opts.field, opts.seed, corner, opts.camera, opts.fps, opts.direction, opts.rows,
+                          recorder=recorder if rrd else None, look=opts.look, start_row=opts.start_row)  # fmt: skip
     nav, world, cfg = session.navigator, session.world, session.field.config
     if not opts.alerts_act:
         nav.watch.act = False
@@ -165,6 +167,8 @@ def run_corner(opts: TrialOptions, corner: str) -> CornerRecord:
     def until(state) -> bool:
         if operator is not None:
             operator(state)
+        if opts.stop_after is not None and state.rows_done >= opts.stop_after and state.mode is Mode.AUTO:
+            nav.submit(Stop(source="trial (--stop-after)"))
         return watch(state)
 
     final = nav.run_lockstep(max_t, until)
@@ -173,8 +177,9 @@ def run_corner(opts: TrialOptions, corner: str) -> CornerRecord:
         nav.recorder.close()
     ended = final.mode in (Mode.DONE, Mode.FAULT)
     held = final.mode is Mode.PAUSED and any(a.severity.value == "takeover_request" for a in final.alerts)
-    outcome = final.mode.value if ended else ("held" if held else "timeout")
-    cause = final.cause if ended or held else f"not finished after {max_t:.0f} s of robot time"
+    stopped = final.mode is Mode.IDLE and opts.stop_after is not None
+    outcome = final.mode.value if ended else ("held" if held else "stopped" if stopped else "timeout")
+    cause = final.cause if ended or held or stopped else f"not finished after {max_t:.0f} s of robot time"
     nav.watch.board.end(final.t)
     print(f"{corner}: {outcome} ({cause}) after {final.t:.0f} s sim, {wall:.0f} s wall", file=sys.stderr, flush=True)
     switch_cfg = session.config.navigation.switch
@@ -186,7 +191,7 @@ def run_corner(opts: TrialOptions, corner: str) -> CornerRecord:
         wall_seconds=wall,
         crop_damage=len(world.damaged),
         damaged_plants=[{"row": int(i), "x": round(float(world.field.plant_x[i, j]), 3)} for i, j in sorted(world.damaged)],
-        interventions=operator.takeovers if operator is not None else 0,
+        interventions=operator.interventions if operator is not None else 0,
         rrd=str(rrd) if rrd else None,
         rrd_bytes=rrd.stat().st_size if rrd and rrd.exists() else None,
         log=watch.log,
@@ -198,6 +203,9 @@ def run_corner(opts: TrialOptions, corner: str) -> CornerRecord:
         warnings=[e.text for _, e in nav.events if isinstance(e, OperatorWarning)],
         alerts=[r.as_json() for r in nav.watch.board.records],
         takeovers=operator.takeovers if operator is not None else 0,
+        answers=operator.answers if operator is not None else {},
+        last_row_by=final.progress.last_row_by if final.progress is not None else None,
+        first_turn_by=final.progress.first_turn_by if final.progress is not None else None,
         damage_unalerted=damage_unalerted(world.damage_times, nav.watch.board.records, manual=operator.manual if operator else None),
     )
 
@@ -216,6 +224,20 @@ def _run_corners(opts: TrialOptions) -> list[CornerRecord]:
 
     with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn")) as ex:
         return list(ex.map(run_corner, [opts] * len(opts.corners), opts.corners))
+
+
+def combined_with(earlier: dict, corners_detail: list[dict]) -> dict:
+    """Per corner and over all, the coverage of an earlier trial and this one (which resumes it)."""
+    from navigator.evaluate.metrics import combined_coverage
+
+    before = {c["corner"]: c["coverage"] for c in earlier.get("corners_detail", []) if isinstance(c, dict) and "coverage" in c}
+    per, total, done = {}, 0, 0
+    for c in corners_detail:
+        cov = c["coverage"]
+        runs = [cov["skipped_rows"]] + ([before[c["corner"]]["skipped_rows"]] if c["corner"] in before else [])
+        per[c["corner"]] = combined_coverage(cov["rows_total"], runs)
+        total, done = total + cov["rows_total"], done + per[c["corner"]]["rows_traversed"]
+    return {"coverage_pct": 100.0 * done / total if total else 0.0, "rows_traversed": done, "rows_total": total, "corners": per}
 
 
 def run_trial(opts: TrialOptions) -> TrialResult:
@@ -241,5 +263,7 @@ def run_trial(opts: TrialOptions) -> TrialResult:
         full["corners_detail"] = [
             r.as_json() | {"rows": e.rows, "switch_outcomes": e.switch_outcomes, "coverage": e.coverage} for r, e in zip(records, evals)
         ]
+        if opts.resumes is not None:
+            summary["combined"] = full["combined"] = combined_with(opts.resumes, full["corners_detail"])
         (out / "trial.json").write_text(json.dumps(full, indent=1, default=json_default) + "\n")
     return TrialResult(summary, records)

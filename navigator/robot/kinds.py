@@ -58,6 +58,7 @@ class RobotJob:
     corner: str = "S1"
     camera: tuple[int, int] = (480, 360)
     look: str = "stylised"
+    start_row: int = 1  # the row of the field run (from the corner) the simulated robot is set down at
 
 
 @dataclass

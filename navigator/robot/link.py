@@ -63,6 +63,11 @@ class Link(Protocol):
         """An e-stop asked for on the robot's side (a safety node, a button): its cause, once."""
         ...
 
+    def place(self, row: int) -> str | None:
+        """Set the robot down at the start of the field run's ``row``-th row (a simulator can);
+        None when done, else why not, in words."""
+        ...
+
 
 class NullLink:
     """A robot with nothing beyond the protocols."""
@@ -101,3 +106,52 @@ class NullLink:
 
     def estop_request(self) -> str | None:
         return None
+
+    def place(self, row: int) -> str | None:
+        return "only a simulated robot can be set down at a row: take over and drive it there"
+
+
+class LinkWrapper:
+    """A link that adds to another (a simulated fault's or disturbance's clock): everything but
+    what it adds is the inner link's."""
+
+    def __init__(self, inner: Link) -> None:
+        self.inner = inner
+        self.simulated, self.frame_paced = inner.simulated, inner.frame_paced
+
+    def engage(self, on: bool) -> None:
+        self.inner.engage(on)
+
+    def advance(self, dt: float) -> None:
+        self.inner.advance(dt)
+
+    def ground_truth(self) -> Pose2D | None:
+        return self.inner.ground_truth()
+
+    def wait_frame(self, timeout: float) -> bool:
+        return self.inner.wait_frame(timeout)
+
+    def health(self) -> str | None:
+        return self.inner.health()
+
+    def sensors(self) -> list[dict] | None:
+        return self.inner.sensors()
+
+    def latency_ms(self) -> float | None:
+        return self.inner.latency_ms()
+
+    def awaiting(self) -> list[str]:
+        return self.inner.awaiting()
+
+    @property
+    def start_grace_s(self) -> float:
+        return self.inner.start_grace_s
+
+    def publish(self, state) -> None:
+        self.inner.publish(state)
+
+    def estop_request(self) -> str | None:
+        return self.inner.estop_request()
+
+    def place(self, row: int) -> str | None:
+        return self.inner.place(row)

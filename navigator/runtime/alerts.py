@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from navigator.behaviour.deviation import RANK, AlertChange, Candidate, DeviationConfig, DeviationMonitor, DeviationSignals
-from navigator.core.messages import AlertKind, AlertMsg, PoseMsg, Severity
+from navigator.core.messages import CHOICES, AlertKind, AlertMsg, Choice, PoseMsg, Severity
 
 
 @dataclass(frozen=True)
@@ -63,7 +63,7 @@ class AlertBoard:
                 rec.history.append({"t": round(where.t, 2), "severity": ch.severity.value, "cause": ch.cause})
                 continue
             msg = AlertMsg(id=self._next, kind=ch.kind, severity=ch.severity, cause=ch.cause, t=where.t, pose=where.pose,
-                           row=where.row, fsm_state=where.fsm_state, frame=where.frame)  # fmt: skip
+                           row=where.row, fsm_state=where.fsm_state, frame=where.frame, choices=list(CHOICES.get(ch.kind, ())))  # fmt: skip
             self._next += 1
             rec = AlertRecord(msg)
             self.active[ch.kind] = rec
@@ -83,6 +83,19 @@ class AlertBoard:
                 rec.history.append({"t": round(t, 2), "acknowledged": True})
                 return True
         return False
+
+    def asking(self, alert_id: int, choice: Choice) -> AlertRecord | None:
+        """The active alert ``alert_id`` if it offers ``choice``."""
+        for rec in self.active.values():
+            if rec.alert.id == alert_id and choice in rec.alert.choices:
+                return rec
+        return None
+
+    def chosen(self, rec: AlertRecord, choice: Choice, t: float) -> None:
+        """The operator answered the alert: resolved by their choice (the cause is gone with it)."""
+        rec.history.append({"t": round(t, 2), "choice": choice.value})
+        self._resolve(rec, f"chose_{choice.value}", t)
+        self.monitor.clear(rec.alert.kind)
 
     def acted_on(self, how: str, t: float) -> None:
         """The operator took over, or resumed the held run: its takeover requests are resolved (the
@@ -162,7 +175,7 @@ class DeviationWatch:
     def step(self, now: float, automation, sight, pose, reading, commanded_v: float, events: list) -> Effect:
         from dataclasses import replace
 
-        from navigator.core.events import OperatorWarning, ReentryDoubt
+        from navigator.core.events import JobNotice, OperatorWarning, ReentryDoubt
 
         st = automation.status
         odom_w, imu_w = self.rates.add(now, reading.pose.yaw, reading.imu_yaw)
@@ -172,11 +185,15 @@ class DeviationWatch:
         extra = []
         if st.help_needed is not None:
             extra.append(Candidate(AlertKind.ROW_LOST, Severity.TAKEOVER_REQUEST, st.help_needed, instant=True))
+        if st.question is not None:
+            extra.append(Candidate(AlertKind.FIELD_END, Severity.TAKEOVER_REQUEST, st.question, instant=True))
         for e in events:
             if isinstance(e, OperatorWarning):
                 extra.append(Candidate(AlertKind.ROW_END, Severity.WARNING, e.message or e.text, instant=True))
             elif isinstance(e, ReentryDoubt):
                 extra.append(Candidate(AlertKind.REENTRY, Severity.NOTICE, e.text, instant=True))
+            elif isinstance(e, JobNotice):
+                extra.append(Candidate(AlertKind.FIRST_TURN, Severity.NOTICE, e.text, instant=True))
         frame = sight.frame.index if sight.frame is not None else None
         where = Where(now, PoseMsg(x=pose.x, y=pose.y, yaw=pose.yaw), st.row_index + 1, st.fsm_state, frame)
         self.board.step(signals, where, extra)

@@ -26,14 +26,17 @@ from navigator.behaviour.field import FieldNavigationConfig, FieldNavigator, Out
 from navigator.core.events import Event, OperatorWarning
 from navigator.core.messages import (
     Acknowledge,
+    Choose,
     Command,
     CommandResult,
     EStop,
     Mode,
     NavigatorState,
     OperatorNotice,
+    Place,
     Resume,
     Severity,
+    Start,
     Takeover,
     TimingsMsg,
 )
@@ -41,7 +44,9 @@ from navigator.robot.protocols import CameraFrame, VelocityCommand
 from navigator.robot.robot import Robot
 from navigator.runtime.alerts import DeviationWatch
 from navigator.runtime.estimation import HeadingFilterConfig, PoseEstimator
+from navigator.runtime.jobs import automation_config, job_problem
 from navigator.runtime.modes import ModeMachine
+from navigator.runtime.progress import ProgressMeter
 from navigator.runtime.reporting import navigator_state
 from navigator.runtime.sensor_guard import SensorWatch, Sight, look, slowed
 
@@ -87,6 +92,8 @@ class Navigator:
         self.last_detection = None
         self.sensor_watch = SensorWatch()
         self.watch = DeviationWatch(config.deviation, config.alerts_act)
+        self.progress = ProgressMeter()
+        self.job = None  # the running automation's job (navigator.core.job.FieldJob), as started
         self._last_cmd = VelocityCommand.stop()
         self.note("navigator ready")
 
@@ -131,10 +138,17 @@ class Navigator:
         """Apply a command now (mode changes are immediate; the drive follows at the next step,
         except an e-stop, which stops the drive at once)."""
         now = self.robot.clock.now()
-        if isinstance(cmd, Acknowledge):
-            ok = self.watch.board.acknowledge(cmd.alert, now)
-            message = f"alert {cmd.alert} acknowledged" if ok else f"no alert {cmd.alert} to acknowledge (a takeover request is acted on)"
-            return CommandResult(accepted=ok, mode=self.mode, message=message)
+        if isinstance(cmd, (Acknowledge, Choose)):
+            return self._answer(cmd, now)
+        if isinstance(cmd, Place):
+            why = "stop the run first" if self.mode in (Mode.AUTO, Mode.PAUSED, Mode.MANUAL) else self.robot.link.place(cmd.row)
+            message = f"the robot is at the start of row {cmd.row}" if why is None else f"not placed: {why}"
+            self.note(message)
+            return CommandResult(accepted=why is None, mode=self.mode, message=message)
+        if isinstance(cmd, Start) and self.automation is None:
+            problem = job_problem(cmd.job, self.robot.max_linear, self.config.navigation)
+            if problem is not None:
+                return CommandResult(accepted=False, mode=self.mode, message=f"not started: {problem}")
         t = self.modes.apply(cmd, self.automation is not None, now)
         if t.accepted and isinstance(cmd, (Takeover, Resume)):
             self.watch.board.acted_on("taken_over" if isinstance(cmd, Takeover) else "resumed", now)
@@ -143,23 +157,40 @@ class Navigator:
             self.automation = None
             self.robot.drive.stop()
         if t.begin:
-            self._begin_automation()
+            self._begin_automation(cmd.job if isinstance(cmd, Start) else None)
         if t.accepted and self.mode is Mode.AUTO:
             self.sensor_watch.reset()  # started or resumed: a problem counts afresh
         if t.accepted:
             self.note(t.message)
         return CommandResult(accepted=t.accepted, mode=self.mode, message=t.message)
 
-    def _begin_automation(self) -> None:
+    def _answer(self, cmd: Acknowledge | Choose, now: float) -> CommandResult:
+        """An alert answered: a warning acknowledged, or a headland's question (continue or end the
+        field) answered, after which the run held for it goes on."""
+        board = self.watch.board
+        if isinstance(cmd, Acknowledge):
+            ok = board.acknowledge(cmd.alert, now)
+            message = f"alert {cmd.alert} acknowledged" if ok else f"no alert {cmd.alert} to acknowledge (a takeover request is acted on)"
+            return CommandResult(accepted=ok, mode=self.mode, message=message)
+        asked = board.asking(cmd.alert, cmd.choice)
+        if asked is None or self.automation is None or not self.automation.answer(cmd.choice):
+            return CommandResult(accepted=False, mode=self.mode, message=f"alert {cmd.alert} asks for no choice {cmd.choice.value!r} now")
+        board.chosen(asked, cmd.choice, now)
+        message = f"alert {cmd.alert}: {cmd.choice.value} (by {cmd.source})"
+        self.note(message)
+        if self.mode is Mode.PAUSED:
+            self.submit(Resume(source=cmd.source))
+        return CommandResult(accepted=True, mode=self.mode, message=message)
+
+    def _begin_automation(self, job=None) -> None:
         self.warning, self.notice = None, None
         cam = self.robot.camera
         sim = self._similarity_factory() if self._similarity_factory else None
-        fcfg = self.config.navigation
-        if abs(fcfg.switch.robot_length - self.robot.length) > 1e-9:
-            from dataclasses import replace
-
-            fcfg = replace(fcfg, switch=replace(fcfg.switch, robot_length=self.robot.length))
+        fcfg = automation_config(self.config.navigation, job, self.robot.length)
         self.automation = FieldNavigator(cam.intrinsics, cam.mount, fcfg, similarity=sim)
+        self.job = job
+        known = job.learned if job is not None and job.learned is not None else None
+        self.progress.begin(self.robot.clock.now(), fcfg.start_row, known and known.row_length, known and known.row_spacing)
         self.estimator.reset()
         self.watch.reset()
         self.rows_done = 0
@@ -182,6 +213,7 @@ class Navigator:
         sight = look(r.camera, lambda: self.detector, self.sensor_watch, self.note) if want_frame else Sight()
         cmd, t_beh = VelocityCommand.stop(), 0.0
         if auto:
+            self.progress.moved(reading.pose)
             cmd, t_beh = self._automate(dt, now, pose, reading, sight)
         elif self.mode is Mode.MANUAL:
             cmd = self.modes.teleop_command(now, cfg.teleop_timeout)
@@ -270,39 +302,9 @@ class Navigator:
             state = self.step()
         return state
 
-    async def run(
-        self,
-        realtime: bool = True,
-        stop: asyncio.Event | None = None,
-        max_steps: int | None = None,
-        before_step: Callable[[], None] | None = None,
-        after_step: Callable[[NavigatorState], None] | None = None,
-    ) -> None:
-        """The asyncio loop: one step per period. With a simulated robot the world advances
-        by one period per step; ``realtime`` paces steps by the wall clock, otherwise the
-        loop only yields between steps (lock-step, as fast as the CPU allows). ``before_step``
-        takes commands in (a channel, a keyboard) and ``after_step`` hands each state out."""
-        period = self.config.period
-        next_t = time.monotonic()
-        n = 0
-        while not (stop is not None and stop.is_set()) and (max_steps is None or n < max_steps):
-            if before_step is not None:
-                before_step()
-                if stop is not None and stop.is_set():
-                    return
-            state = self.step()
-            if after_step is not None:
-                after_step(state)
-            n += 1
-            link = self.robot.link
-            if link.simulated:
-                link.advance(period)
-            if realtime and link.frame_paced:
-                await asyncio.to_thread(link.wait_frame, 1.5 * period)  # a robot on the wire: step on each new frame
-            elif realtime:
-                next_t += period
-                await asyncio.sleep(max(0.0, next_t - time.monotonic()))
-                if time.monotonic() - next_t > 5 * period:
-                    next_t = time.monotonic()  # fell far behind: do not try to catch up in a burst
-            else:
-                await asyncio.sleep(0)
+    async def run(self, realtime: bool = True, stop: asyncio.Event | None = None, max_steps: int | None = None,
+                  before_step: Callable | None = None, after_step: Callable[[NavigatorState], None] | None = None) -> None:  # fmt: skip
+        """The asyncio loop, one step per period (``navigator.runtime.pacing``)."""
+        from navigator.runtime.pacing import run_paced
+
+        await run_paced(self, realtime, stop, max_steps, before_step, after_step)

@@ -116,4 +116,5 @@ def navigator_state(nav, now: float, sight, pose, odom, cmd, timings: TimingsMsg
         fault_sensor=problem.sensor if problem is not None else None,
         notice=nav.notice,
         alerts=nav.watch.board.listed,
+        progress=nav.progress.report(now, nav.rows_done, a),
     )

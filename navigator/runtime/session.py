@@ -5,7 +5,7 @@ supervisor's navigator process put a navigator on a robot. The robot comes from 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from navigator.behaviour.field import FieldNavigationConfig
@@ -34,14 +34,19 @@ class Session:
 
 
 def navigator_config(
-    fps: float = 10.0, direction: str | None = None, rows: int | None = None, always_capture: bool = False
+    fps: float = 10.0,
+    direction: str | None = None,
+    rows: int | None = None,
+    always_capture: bool = False,
+    start_row: int = 1,
+    speed: float | None = None,
 ) -> NavigatorConfig:
-    """The navigator's configuration for a run at ``fps`` with a user-given first turn and row count."""
-    return NavigatorConfig(
-        period=1.0 / fps,
-        always_capture=always_capture,
-        navigation=FieldNavigationConfig(initial_turn=direction or "auto", rows=rows),
-    )
+    """The navigator's configuration for a run at ``fps`` with a user-given first turn, row count,
+    start row and in-row speed (a start's job may override them)."""
+    nav = FieldNavigationConfig(initial_turn=direction or "auto", rows=rows, start_row=start_row)
+    if speed is not None:
+        nav = replace(nav, follow=replace(nav.follow, speed=speed), doubt_speed=min(nav.doubt_speed, speed))
+    return NavigatorConfig(period=1.0 / fps, always_capture=always_capture, navigation=nav)
 
 
 def open_session(
@@ -70,8 +75,10 @@ def sim_session(
     always_capture: bool = False,
     recorder: Callable | None = None,
     look: str = "stylised",
+    start_row: int = 1,
 ) -> Session:
-    """A simulated field (preset name or TOML) rendered in ``look``, its robot at ``corner`` and
-    a navigator driving it."""
-    job = RobotJob(field=field, seed=seed, corner=corner, camera=camera, look=look)
-    return open_session(robot_kind("sim"), job, {}, navigator_config(fps, direction, rows, always_capture), recorder)
+    """A simulated field (preset name or TOML) rendered in ``look``, its robot at ``corner`` (at the
+    start of the field run's ``start_row``-th row) and a navigator driving it."""
+    job = RobotJob(field=field, seed=seed, corner=corner, camera=camera, look=look, start_row=start_row)
+    config = navigator_config(fps, direction, rows, always_capture, start_row=start_row)
+    return open_session(robot_kind("sim"), job, {}, config, recorder)

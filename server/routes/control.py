@@ -6,7 +6,7 @@ from fastapi import APIRouter, Depends
 from fastapi.responses import JSONResponse
 from pydantic import ConfigDict, Field
 
-from navigator.core.messages import Acknowledge, EStop, EStopReset, Motion, Pause, Release, Resume, Start, Stop, Takeover, Teleop
+from navigator.core.messages import Acknowledge, EStop, EStopReset, Motion, Pause, Release, Resume, Stop, Takeover, Teleop
 from navigator.robot.robot import MAX_ANGULAR, MAX_LINEAR
 from server import deps
 from server.schemas import COMMAND_RESPONSES
@@ -14,7 +14,6 @@ from server.supervisor import Supervisor
 
 router = APIRouter(dependencies=[Depends(deps.authorised)], responses=COMMAND_RESPONSES)
 SIMPLE = {
-    "start": Start,
     "stop": Stop,
     "pause": Pause,
     "resume": Resume,
@@ -92,7 +91,6 @@ def _simple(command_type):
 
 
 SUMMARIES = {
-    "start": "Start a fresh field run (auto); a navigator that died is started afresh first",
     "stop": "Stop the run: the robot stops, the run ends with who stopped it as its cause",
     "pause": "Pause the run in its state (the robot holds)",
     "resume": "Resume a paused run from where it is",

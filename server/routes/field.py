@@ -10,6 +10,7 @@ from fastapi import APIRouter, HTTPException, Request
 
 from navigator import __version__
 from navigator.behaviour.deviation import DeviationConfig
+from navigator.control.row_following import RowFollowingConfig
 from navigator.evaluate.metrics import ROW_DONE
 from navigator.presentation.palette import field_map, palette
 from navigator.robot.body import HEXMAN
@@ -55,6 +56,13 @@ async def get_config(
         "version": __version__,
         "alerts": hello.get("alerts") or asdict(DeviationConfig()),  # the deviation monitor's thresholds, the navigator's own
         "row_done": {"full_share": ROW_DONE.full_share, "corridor_share": 1 / ROW_DONE.corridor_divisor, "bin_m": ROW_DONE.bin_m},
+        "job": {  # the Start form's defaults (the serve command's), and the robot's speed limit
+            "rows": nav.rows,
+            "first_turn": nav.direction or "auto",
+            "speed": nav.speed if nav.speed is not None else RowFollowingConfig().speed,
+            "max_speed": (hello.get("robot") or {}).get("max_linear", MAX_LINEAR),
+            "can_place": nav.robot_kind().simulated_camera,  # a simulated robot can be set down at a row
+        },
     }
 
 

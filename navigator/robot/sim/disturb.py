@@ -22,7 +22,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from navigator.robot.link import Link
+from navigator.robot.link import Link, LinkWrapper
 from navigator.robot.protocols import CameraFrame, Pose2D, wrap_angle
 
 KINDS = {"push": 20.0, "slip": 0.5, "yaw": 15.0, "occlude": 40.0, "weeds": 2.0, "gap": 2.0, "kink": 15.0}  # kind -> default magnitude
@@ -169,43 +169,16 @@ class DisturbedCamera:
         return occlude(frame, share) if share > 0 else frame
 
 
-class DisturbLink:
+class DisturbLink(LinkWrapper):
     """The robot's link, also telling the disturber when the run starts."""
 
     def __init__(self, inner: Link, disturber: Disturber) -> None:
-        self.inner, self.disturber = inner, disturber
-        self.simulated, self.frame_paced, self.start_grace_s = inner.simulated, inner.frame_paced, inner.start_grace_s
+        super().__init__(inner)
+        self.disturber = disturber
 
     def engage(self, on: bool) -> None:
         self.disturber.engage(on)
         self.inner.engage(on)
-
-    def advance(self, dt: float) -> None:
-        self.inner.advance(dt)
-
-    def ground_truth(self):
-        return self.inner.ground_truth()
-
-    def wait_frame(self, timeout: float) -> bool:
-        return self.inner.wait_frame(timeout)
-
-    def health(self) -> str | None:
-        return self.inner.health()
-
-    def sensors(self) -> list[dict] | None:
-        return self.inner.sensors()
-
-    def latency_ms(self) -> float | None:
-        return self.inner.latency_ms()
-
-    def awaiting(self) -> list[str]:
-        return self.inner.awaiting()
-
-    def publish(self, state) -> None:
-        self.inner.publish(state)
-
-    def estop_request(self) -> str | None:
-        return self.inner.estop_request()
 
 
 def with_disturbances(robot, world, disturbances: list[Disturbance]):

@@ -14,7 +14,7 @@ from dataclasses import dataclass, replace
 import cv2
 import numpy as np
 
-from navigator.robot.link import Link
+from navigator.robot.link import Link, LinkWrapper
 from navigator.robot.protocols import CameraFrame, OdometryReading
 
 FAULT_KINDS = ("no-frames", "black", "saturated", "wrong-size", "depth-nan", "depth-zero", "odom-frozen")
@@ -76,47 +76,16 @@ class FaultClock:
         return None if self.t0 is None else self.clock.now() - self.t0
 
 
-class FaultLink:
+class FaultLink(LinkWrapper):
     """The robot's link, also telling the fault clock when the drive is engaged."""
 
     def __init__(self, inner: Link, when: FaultClock) -> None:
-        self.inner, self.when = inner, when
-        self.simulated, self.frame_paced = inner.simulated, inner.frame_paced
+        super().__init__(inner)
+        self.when = when
 
     def engage(self, on: bool) -> None:
         self.when.engage(on)
         self.inner.engage(on)
-
-    def advance(self, dt: float) -> None:
-        self.inner.advance(dt)
-
-    def ground_truth(self):
-        return self.inner.ground_truth()
-
-    def wait_frame(self, timeout: float) -> bool:
-        return self.inner.wait_frame(timeout)
-
-    def health(self) -> str | None:
-        return self.inner.health()
-
-    def sensors(self) -> list[dict] | None:
-        return self.inner.sensors()
-
-    def latency_ms(self) -> float | None:
-        return self.inner.latency_ms()
-
-    def awaiting(self) -> list[str]:
-        return self.inner.awaiting()
-
-    @property
-    def start_grace_s(self) -> float:
-        return self.inner.start_grace_s
-
-    def publish(self, state) -> None:
-        self.inner.publish(state)
-
-    def estop_request(self) -> str | None:
-        return self.inner.estop_request()
 
 
 class FaultyCamera:

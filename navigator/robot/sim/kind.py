@@ -62,11 +62,14 @@ class SimKind:
     def make(self, job: RobotJob, options: dict[str, Any]) -> RobotSetup:
         from navigator.robot.sim.field import load_field_config
         from navigator.robot.sim.render import default_intrinsics
-        from navigator.robot.sim.world import SimWorld, corner_start, sim_robot
+        from navigator.robot.sim.world import SimWorld, row_start, sim_robot
 
         world = SimWorld.create(load_field_config(job.field), seed=job.seed, intrinsics=default_intrinsics(*job.camera), look=job.look)
-        world.robot.pose = corner_start(world.field, job.corner)
-        robot = sim_robot(world)
+        try:
+            world.robot.pose = row_start(world.field, job.corner, job.start_row)
+        except ValueError as exc:
+            raise KindOptionError(str(exc)) from exc
+        robot = sim_robot(world, job.corner)
         if options.get("fault"):
             from navigator.robot.sim.faults import parse_faults, with_faults
 

@@ -61,6 +61,11 @@ class SkidSteerRobot:
         self.meas_linear = 0.0
         self.meas_angular = 0.0
 
+    def place(self, pose: Pose2D) -> None:
+        """Set down at ``pose``, standing still (the odometry goes on from where it was: it only
+        ever measures motion)."""
+        self.pose, self.linear, self.angular, self.command = pose, 0.0, 0.0, VelocityCommand.stop()
+
     def set_command(self, cmd: VelocityCommand) -> None:
         c = self.config
         self.command = VelocityCommand(

@@ -108,6 +108,24 @@ def corner_start(f, corner: str) -> Pose2D:
     return Pose2D(x, float(f.row_y(row, xr)), 0.0 if at_start else math.pi)
 
 
+def row_start(f, corner: str, row: int) -> Pose2D:
+    """The start of the field run's ``row``-th row (1-based, sown rows only) from ``corner``: rows
+    are driven from the corner's edge across the field, each the other way from the last, and
+    the robot stands 0.3 m before the row, facing into it (row 1: ``corner_start``)."""
+    sown = f.sown_rows
+    if not 1 <= row <= len(sown):
+        raise ValueError(f"row {row}: the field has {len(sown)} rows to drive")
+    first = corner_start(f, corner)
+    from_low = corner in ("S1", "S4")
+    i = sown[row - 1] if from_low else sown[len(sown) - row]
+    at_start = (corner in ("S1", "S2")) == (row % 2 == 1)
+    c = f.config
+    x = -0.3 if at_start else c.row_length + 0.3
+    xr = 0.0 if at_start else c.row_length
+    pose = Pose2D(x, float(f.row_y(i, xr)), 0.0 if at_start else math.pi)
+    return first if row == 1 else pose
+
+
 def start_pose(f: Field, row: int = 0, x: float = -0.3, heading: float = 0.0, lateral: float = 0.0) -> Pose2D:
     """A pose on row ``row``'s centre line at ``x`` (default: just before the row starts)."""
     return Pose2D(x, float(f.row_y(row, max(0.0, x))) + lateral, heading)
@@ -157,8 +175,9 @@ class SimLink(NullLink):
 
     simulated = True
 
-    def __init__(self, world: SimWorld) -> None:
+    def __init__(self, world: SimWorld, corner: str = "S1") -> None:
         self.world = world
+        self.corner = corner  # the corner the field run starts from: row k is counted from it
 
     def advance(self, dt: float) -> None:
         self.world.step(dt)
@@ -166,8 +185,17 @@ class SimLink(NullLink):
     def ground_truth(self) -> Pose2D | None:
         return self.world.robot.pose
 
+    def place(self, row: int) -> str | None:
+        """The simulator's hand: the robot set down, standing, at the start of row ``row``."""
+        try:
+            pose = row_start(self.world.field, self.corner, row)
+        except ValueError as exc:
+            return str(exc)
+        self.world.robot.place(pose)
+        return None
 
-def sim_robot(world: SimWorld) -> Robot:
+
+def sim_robot(world: SimWorld, corner: str = "S1") -> Robot:
     """The simulated twin of a robot in a ``SimWorld``."""
     c = world.robot.config
     return Robot(
@@ -179,6 +207,6 @@ def sim_robot(world: SimWorld) -> Robot:
         max_angular=c.max_angular,
         length=c.length,
         width=c.width,
-        link=SimLink(world),
+        link=SimLink(world, corner),
         name="sim",
     )
