@@ -29,17 +29,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-HERE = Path(__file__).resolve().parent
-FIELDS = {
-    "paper-sugar-beet": "paper-sugar-beet",
-    "weedy": "weedy",
-    "gappy": "gappy",
-    "curved": "curved",
-    "narrow-short": str(HERE / "fields" / "narrow-short.toml"),
-    "wide-long": str(HERE / "fields" / "wide-long.toml"),
-    "long-rows": str(HERE / "fields" / "long-rows.toml"),
-    "tramlines": "tramlines",
-}
+from harness.fields import BENCH_FIELDS  # noqa: E402
+
+FIELDS = BENCH_FIELDS
 CASE_FIELDS = ("paper-sugar-beet", "weedy", "gappy", "curved")
 # per kind: (start s, duration s, magnitude) ranges the cases are spread over (in the first row, or its headland for slip)
 SPREAD = {

@@ -22,20 +22,11 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from harness.fields import BENCH_FIELDS  # noqa: E402
 from navigator.evaluate.report import new_report  # noqa: E402
 from navigator.offline.trial import TrialOptions, run_trial  # noqa: E402
 
-HERE = Path(__file__).resolve().parent
-FIELDS = {
-    "paper-sugar-beet": "paper-sugar-beet",
-    "weedy": "weedy",
-    "gappy": "gappy",
-    "curved": "curved",
-    "narrow-short": str(HERE / "fields" / "narrow-short.toml"),
-    "wide-long": str(HERE / "fields" / "wide-long.toml"),
-    "long-rows": str(HERE / "fields" / "long-rows.toml"),
-    "tramlines": "tramlines",
-}
+FIELDS = BENCH_FIELDS
 KEEP = ("rows_total", "rows_traversed", "coverage_pct", "overlap_pct", "switches", "switch_success_pct", "xte_median_cm",
         "xte_mean_cm", "heading_median_deg", "heading_mean_deg", "crop_damage", "interventions", "sim_seconds", "wall_seconds",
         "outcomes", "failures", "transitions")  # fmt: skip

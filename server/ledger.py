@@ -15,9 +15,9 @@ RESUMABLE = ("stopped", "interrupted", "fault", "estop")  # run ends that leave 
 
 def resume_at(meta: dict) -> int | None:
     """The row a stopped field run would resume at (the one after its last done), or None: done,
-    under way, a replay, not begun, or no first turn to count rows from."""
+    under way, no progress (a replay), or no first turn to count rows from."""
     p = meta.get("progress")
-    if meta.get("outcome") not in RESUMABLE or not isinstance(p, dict) or meta.get("robot") == "replay":
+    if meta.get("outcome") not in RESUMABLE or not isinstance(p, dict):
         return None
     done, total = p.get("rows_done"), p.get("rows_total")
     if not isinstance(done, int) or meta.get("first_turn") is None or (isinstance(total, int) and done >= total):

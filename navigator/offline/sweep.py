@@ -234,11 +234,13 @@ CSV_SCALARS = (
     "heading_mean_deg",
     "crop_damage",
     "interventions",
+    "takeovers",
+    "damage_unalerted",
     "sim_seconds",
     "wall_seconds",
     "trajectory_png",
 )
-CSV_NESTED = ("corners", "outcomes", "warnings", "transitions", "failures", "recordings", "paper", "options")  # as JSON text
+CSV_NESTED = ("corners", "outcomes", "warnings", "alerts", "transitions", "failures", "recordings", "paper", "options")  # as JSON text
 
 
 def write_csv(rows: list[dict], path: Path) -> None:

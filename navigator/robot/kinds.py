@@ -159,3 +159,16 @@ def kind_names(servable: bool = False) -> list[str]:
 def kind_module(kind: RobotKind) -> str:
     """The module to import for ``kind`` in another process."""
     return type(kind).__module__
+
+
+def check_profile(load, options: dict[str, Any], what: str) -> None:
+    """A kind's ROS 2 robot profile, loaded by ``load(options)`` to check it: a missing package or
+    a bad profile is a ``KindOptionError`` in one line (``what`` needs the ROS 2 packages)."""
+    try:
+        from navigator.robot.ros2.profile import ProfileError
+    except ImportError as exc:
+        raise KindOptionError(f"{what} needs the ROS 2 packages ({exc.name}): run ./scripts/setup.sh") from exc
+    try:
+        load(options)
+    except ProfileError as exc:
+        raise KindOptionError(str(exc)) from exc

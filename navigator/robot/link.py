@@ -155,3 +155,16 @@ class LinkWrapper:
 
     def place(self, row: int) -> str | None:
         return self.inner.place(row)
+
+
+class EngageNotifyingLink(LinkWrapper):
+    """The robot's link, also telling ``on_engage`` when the drive is engaged (a simulated fault's or
+    disturbance's clock starts with the run)."""
+
+    def __init__(self, inner: Link, on_engage) -> None:
+        super().__init__(inner)
+        self.on_engage = on_engage
+
+    def engage(self, on: bool) -> None:
+        self.on_engage(on)
+        self.inner.engage(on)

@@ -78,6 +78,25 @@ class Camera(Protocol):
     def capture(self) -> CameraFrame: ...
 
 
+class CameraWrapper:
+    """A camera that alters another's frames (a simulated fault, mud on the lens): its geometry
+    is the inner camera's."""
+
+    def __init__(self, inner: Camera) -> None:
+        self.inner = inner
+
+    @property
+    def intrinsics(self) -> CameraIntrinsics:
+        return self.inner.intrinsics
+
+    @property
+    def mount(self) -> CameraMount:
+        return self.inner.mount
+
+    def capture(self) -> CameraFrame:
+        return self.inner.capture()
+
+
 @runtime_checkable
 class Odometry(Protocol):
     def read(self) -> OdometryReading: ...

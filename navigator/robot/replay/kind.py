@@ -7,7 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from navigator.robot.kinds import InProcessSafety, KindOption, KindOptionError, RobotJob, RobotSetup, SafetyWriter
+from navigator.robot.kinds import InProcessSafety, KindOption, KindOptionError, RobotJob, RobotSetup, SafetyWriter, check_profile
 
 BAG_PROFILE = "hexman"  # the topics a bag is read with when no profile is named
 
@@ -58,14 +58,7 @@ class ReplayKind:
         fps = options.get("fps")
         if fps is not None and not 0.5 <= fps <= 120:
             raise KindOptionError("--fps must be between 0.5 and 120")
-        try:
-            from navigator.robot.ros2.profile import ProfileError
-        except ImportError as exc:
-            raise KindOptionError(f"replaying a bag needs the ROS 2 packages ({exc.name}): run ./scripts/setup.sh") from exc
-        try:
-            profile_of(options)
-        except ProfileError as exc:
-            raise KindOptionError(str(exc)) from exc
+        check_profile(profile_of, options, "replaying a bag")
 
     def describe(self, options: dict[str, Any]) -> str:
         return f"replay of {options.get('path')}"

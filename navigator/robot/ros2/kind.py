@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from navigator.robot.kinds import KindOption, KindOptionError, RobotJob, RobotSetup, SafetyWriter
+from navigator.robot.kinds import KindOption, KindOptionError, RobotJob, RobotSetup, SafetyWriter, check_profile
 
 DEFAULT_PROFILE = "sim-ros2"  # what a robot of this kind is when no profile is named (the simulator on DDS)
 
@@ -50,14 +50,7 @@ class Ros2Kind:
             raise KindOptionError("--robot ros2 needs --robot-config FILE.toml (or a shipped profile: hexman, sim-ros2)")
         if not 0 <= options.get("domain_id", 0) <= 232:
             raise KindOptionError("--domain-id must be 0-232 (ROS_DOMAIN_ID)")
-        try:
-            from navigator.robot.ros2.profile import ProfileError
-        except ImportError as exc:
-            raise KindOptionError(f"the ROS 2 bridge needs its packages ({exc.name}): run ./scripts/setup.sh") from exc
-        try:
-            profile_of(options)
-        except ProfileError as exc:
-            raise KindOptionError(str(exc)) from exc
+        check_profile(profile_of, options, "the ROS 2 bridge")
 
     def describe(self, options: dict[str, Any]) -> str:
         return f"ROS 2 robot {options.get('robot_config') or DEFAULT_PROFILE}, DDS domain {options.get('domain_id', 0)}"

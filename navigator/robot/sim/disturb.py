@@ -22,8 +22,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from navigator.robot.link import Link, LinkWrapper
-from navigator.robot.protocols import CameraFrame, Pose2D, wrap_angle
+from navigator.robot.link import EngageNotifyingLink
+from navigator.robot.protocols import CameraFrame, CameraWrapper, Pose2D, wrap_angle
 
 KINDS = {"push": 20.0, "slip": 0.5, "yaw": 15.0, "occlude": 40.0, "weeds": 2.0, "gap": 2.0, "kink": 15.0}  # kind -> default magnitude
 UNITS = {"push": "cm", "slip": "share", "yaw": "deg", "occlude": "%", "weeds": "m", "gap": "m", "kink": "cm"}
@@ -151,17 +151,10 @@ def occlude(frame: CameraFrame, share: float) -> CameraFrame:
     return replace(frame, rgb=rgb, depth=depth)
 
 
-class DisturbedCamera:
+class DisturbedCamera(CameraWrapper):
     def __init__(self, inner, disturber: Disturber) -> None:
-        self.inner, self.disturber = inner, disturber
-
-    @property
-    def intrinsics(self):
-        return self.inner.intrinsics
-
-    @property
-    def mount(self):
-        return self.inner.mount
+        super().__init__(inner)
+        self.disturber = disturber
 
     def capture(self) -> CameraFrame:
         frame = self.inner.capture()
@@ -169,22 +162,10 @@ class DisturbedCamera:
         return occlude(frame, share) if share > 0 else frame
 
 
-class DisturbLink(LinkWrapper):
-    """The robot's link, also telling the disturber when the run starts."""
-
-    def __init__(self, inner: Link, disturber: Disturber) -> None:
-        super().__init__(inner)
-        self.disturber = disturber
-
-    def engage(self, on: bool) -> None:
-        self.disturber.engage(on)
-        self.inner.engage(on)
-
-
 def with_disturbances(robot, world, disturbances: list[Disturbance]):
     """The simulated robot in ``world`` with ``disturbances`` applied to it and its field."""
     disturber = Disturber(world, disturbances)
     world.disturber = disturber
     robot.camera = DisturbedCamera(robot.camera, disturber)
-    robot.link = DisturbLink(robot.link, disturber)
+    robot.link = EngageNotifyingLink(robot.link, disturber.engage)  # the disturbances are timed from the run's start
     return robot

@@ -14,8 +14,8 @@ from dataclasses import dataclass, replace
 import cv2
 import numpy as np
 
-from navigator.robot.link import Link, LinkWrapper
-from navigator.robot.protocols import CameraFrame, OdometryReading
+from navigator.robot.link import EngageNotifyingLink
+from navigator.robot.protocols import CameraFrame, CameraWrapper, OdometryReading
 
 FAULT_KINDS = ("no-frames", "black", "saturated", "wrong-size", "depth-nan", "depth-zero", "odom-frozen")
 
@@ -76,29 +76,10 @@ class FaultClock:
         return None if self.t0 is None else self.clock.now() - self.t0
 
 
-class FaultLink(LinkWrapper):
-    """The robot's link, also telling the fault clock when the drive is engaged."""
-
-    def __init__(self, inner: Link, when: FaultClock) -> None:
-        super().__init__(inner)
-        self.when = when
-
-    def engage(self, on: bool) -> None:
-        self.when.engage(on)
-        self.inner.engage(on)
-
-
-class FaultyCamera:
+class FaultyCamera(CameraWrapper):
     def __init__(self, inner, faults: list[Fault], when: FaultClock) -> None:
-        self.inner, self.faults, self.when = inner, faults, when
-
-    @property
-    def intrinsics(self):
-        return self.inner.intrinsics
-
-    @property
-    def mount(self):
-        return self.inner.mount
+        super().__init__(inner)
+        self.faults, self.when = faults, when
 
     def _on(self, kind: str) -> bool:
         t = self.when.now()
@@ -143,5 +124,5 @@ def with_faults(robot, faults: list[Fault]):
     when = FaultClock(robot.clock)
     robot.camera = FaultyCamera(robot.camera, faults, when)
     robot.odometry = FaultyOdometry(robot.odometry, faults, when)
-    robot.link = FaultLink(robot.link, when)
+    robot.link = EngageNotifyingLink(robot.link, when.engage)  # the faults are timed from the drive's engagement
     return robot
