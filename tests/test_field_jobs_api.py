@@ -26,7 +26,8 @@ def _runs(srv) -> list[dict]:
 def test_a_bad_value_names_its_key_and_nothing_starts(srv):
     wait_for(lambda: srv.client.get("/api/config").json()["job"]["max_speed"], timeout=30)
     for body, key in [({"speed": 5}, "speed"), ({"rows": 0}, "rows"), ({"start_row": 3}, "start_row"),
-                      ({"first_turn": "up"}, "first_turn"), ({"rows": "many"}, "rows"), ({"bogus": 1}, "bogus")]:  # fmt: skip
+                      ({"first_turn": "up"}, "first_turn"), ({"rows": "many"}, "rows"), ({"bogus": 1}, "bogus"),
+                      ({"resumes": "20990101-000000"}, "resumes")]:  # fmt: skip
         r = srv.post("/api/start", json=body)
         assert r.status_code == 422, (body, r.text)
         assert r.json()["detail"][0]["loc"] == ["body", key], r.json()

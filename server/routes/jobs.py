@@ -37,6 +37,7 @@ async def start(
     sup: deps.SupervisorDep,
     fields: deps.FieldsDep,
     settings: deps.SettingsDep,
+    store: deps.StoreDep,
     body: Annotated[FieldJob | None, Body()] = None,
 ) -> JSONResponse:
     """Start a fresh field run with an optional job (every key optional; none, or an empty body, is a
@@ -45,6 +46,8 @@ async def start(
     nav = settings.navigator
     defaults = {"rows": nav.rows, "first_turn": nav.direction, "speed": nav.speed}
     try:
+        if body is not None and body.resumes is not None and store.run(body.resumes) is None:
+            raise JobError("resumes", f"no run {body.resumes!r} to resume")
         job = resolve_job(body, fields, (sup.snap.hello or {}).get("robot"), defaults)
     except JobError as exc:
         return JSONResponse({"detail": exc.detail()}, status_code=422)
