@@ -441,9 +441,9 @@ def deviation_signals(nav: FieldNavigator, t: float, det: Detection | None) -> D
     if det is not None and det.line.found:  # TSM's row as seen, whether or not it is taken for the followed one...
         seen = nav.ground.row_pose(RowView(det.line, det.mask_line, det.eor_y, "tsm", det.width, det.height))
         turned = math.degrees(seen.heading_error) if seen is not None else 0.0
-        # ...but a line turned across the rows while the followed row is in view is TSM's mistake (a real
-        # field's image: a slanted line between the rows), not a row the wheels will meet
-        if seen is not None and (not rows or abs(turned) <= nav.config.row_heading_gate_deg):
+        # ...but not a line turned across the rows (beyond the row gate): TSM's mistake (a slanted line
+        # between the rows, or across a row's end), not a row the wheels will meet
+        if seen is not None and abs(turned) <= nav.config.row_heading_gate_deg:
             rows.append((seen.lateral_offset, turned))
     return DeviationSignals(
         t=t,
