@@ -10,16 +10,16 @@ import time
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import ConfigDict, Field, ValidationError
 
-from navigator.core.job import FieldJob, LearnedField, check_field_name
+from navigator.core.job import FieldJob, LearnedField, NumbersModel, check_field_name
 
 log = logging.getLogger("rownav.fields")
 
 JOB_KEYS = ("rows", "first_turn", "speed")  # what a field keeps of a job (a start row and a resumed run are the run's)
 
 
-class FieldBody(BaseModel):
+class FieldBody(NumbersModel):
     """``PUT /api/fields/{name}``: the field's job."""
 
     model_config = ConfigDict(extra="forbid")

@@ -9,13 +9,14 @@ import re
 import time
 from pathlib import Path
 
+from navigator.core.job import RUN_ID_PATTERN
 from server.ledger import resume_at
 
 log = logging.getLogger("rownav.runs")
 
 RUN_LISTS = ("events", "interventions", "warnings", "alerts")  # what a run's summary lists, left out of the runs list
 
-RUN_ID = re.compile(r"^[0-9A-Za-z][0-9A-Za-z_-]{0,63}$")
+RUN_ID = re.compile(RUN_ID_PATTERN)
 
 
 def recording_url(run_id: str) -> str:

@@ -124,7 +124,9 @@ def test_start_moves_the_robot_and_the_fsm_badge_changes(page, srv):
     page.click("#token-save")
     assert page.locator("#token-ok").is_visible()
     x0 = srv.state()["pose_true"]["x"]
-    page.click("#btn-start")
+    page.click("#btn-start")  # opens the job's form; its defaults are the server's
+    page.click("#job-start")
+    page.locator("#job-dialog").wait_for(state="hidden", timeout=10000)
     page.wait_for_function("document.getElementById('mode-badge').textContent === 'auto'", timeout=10000)
     wait_for(lambda: srv.state()["pose_true"]["x"] > x0 + 0.15, timeout=15)
     page.wait_for_function("document.getElementById('fsm-badge').textContent.startsWith('switch')", timeout=30000)

@@ -86,6 +86,8 @@ def test_stuck_and_slip_from_the_robots_own_motion():
     assert kinds(slip) == [(AlertKind.SLIP, Severity.WARNING)]
     turning = run(DeviationMonitor(), lambda t: row(t, in_row=False, odom_w=0.6, imu_w=0.56), 3.0)
     assert turning == []  # the headland's ordinary slip is no alarm
+    video = run(DeviationMonitor(), lambda t: row(t, odom_v=0.0, odom_w=0.6, imu_w=0.0, motion_known=False), 3.5)
+    assert video == []  # a replayed video has no odometry: its standing pose is no stuck robot
 
 
 def test_an_alert_clears_when_its_cause_has_gone():

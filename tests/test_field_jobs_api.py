@@ -27,9 +27,9 @@ def test_a_bad_value_names_its_key_and_nothing_starts(srv):
     wait_for(lambda: srv.client.get("/api/config").json()["job"]["max_speed"], timeout=30)
     for body, key in [({"speed": 5}, "speed"), ({"rows": 0}, "rows"), ({"start_row": 3}, "start_row"),
                       ({"first_turn": "up"}, "first_turn"), ({"rows": "many"}, "rows"), ({"bogus": 1}, "bogus"),
-                      ({"resumes": "20990101-000000"}, "resumes")]:  # fmt: skip
+                      ({"rows": True}, "rows"), ({"resumes": "../x"}, "resumes"), ({"resumes": "20990101-000000"}, "resumes")]:  # fmt: skip
         r = srv.post("/api/start", json=body)
-        assert r.status_code == 422, (body, r.text)
+        assert r.status_code == (404 if body.get("resumes") == "20990101-000000" else 422), (body, r.text)
         assert r.json()["detail"][0]["loc"] == ["body", key], r.json()
     assert srv.state()["mode"] == "idle" and _runs(srv) == []  # nothing started, no run left behind
     assert srv.post("/api/start", json={"rows": 4}, headers={}).status_code == 401

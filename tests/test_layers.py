@@ -13,7 +13,7 @@ LAYERS = [  # lowest first; a module may import its own layer and those below
     r"core",
     r"robot|perception|control|evaluate\.metrics|evaluate\.labels|evaluate\.report",
     r"behaviour",
-    r"runtime\.(navigator|modes|reporting|sensor_guard|estimation)|runtime$|presentation",
+    r"runtime\.(navigator|modes|reporting|sensor_guard|estimation|alerts|jobs|pacing|progress)|runtime$|presentation",
     r"runtime\.session|evaluate|offline\.replay",
     r"offline",
 ]

@@ -28,12 +28,16 @@ def test_schema_documents_every_status():
 
 
 def test_schemathesis_with_every_check_is_clean(tmp_path):
+    """Every check but one: a start's job has rules between its keys (start_row within rows, a start
+    inside the field with its first turn, a speed within the robot's limit) that a JSON schema cannot
+    state, so a schema-valid job may well be a 422 naming its key (tests/test_field_jobs_api.py)."""
     st = shutil.which("st", path=str(Path(sys.executable).parent)) or shutil.which("st")
     assert st, "schemathesis's st command"
     srv = Server(tmp_path / "runs")
     try:
         p = subprocess.run(
-            [st, "run", f"{srv.url}/openapi.json", "--checks", "all", "--max-examples", "12", "--seed", "7",
+            [st, "run", f"{srv.url}/openapi.json", "--checks", "all", "--exclude-checks", "positive_data_acceptance",
+             "--max-examples", "12", "--seed", "7",
              "-H", f"Authorization: Bearer {srv.token}", "--request-timeout", "10", "--no-color"],
             capture_output=True, text=True, timeout=600,
         )  # fmt: skip

@@ -73,6 +73,7 @@ class DeviationSignals:
     odom_v: float = 0.0
     odom_w: float = 0.0
     imu_w: float | None = None
+    motion_known: bool = True  # False: no odometry (a replayed video): no stuck or slip verdict
 
 
 @dataclass(frozen=True)
@@ -218,7 +219,7 @@ class DeviationMonitor:
 
     def _stuck(self, s: DeviationSignals) -> list[Candidate]:
         c = self.config
-        if abs(s.commanded_v) < c.stuck_command or abs(s.odom_v) >= c.stuck_speed:
+        if not s.motion_known or abs(s.commanded_v) < c.stuck_command or abs(s.odom_v) >= c.stuck_speed:
             self._stuck_since = None
             return []
         self._stuck_since = s.t if self._stuck_since is None else self._stuck_since
@@ -230,7 +231,7 @@ class DeviationMonitor:
 
     def _slip(self, s: DeviationSignals) -> list[Candidate]:
         c, out = self.config, []
-        if s.imu_w is not None and abs(s.odom_w - s.imu_w) >= c.slip_rate:
+        if s.motion_known and s.imu_w is not None and abs(s.odom_w - s.imu_w) >= c.slip_rate:
             self._slip_since = s.t if self._slip_since is None else self._slip_since
             if s.t - self._slip_since >= 0.5:
                 out.append(Candidate(AlertKind.SLIP, Severity.WARNING,

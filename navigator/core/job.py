@@ -9,17 +9,31 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
-FIELD_NAME = re.compile(r"^[0-9A-Za-z][0-9A-Za-z _.-]{0,62}$")
-FIELD_NAME_RULE = "1-63 letters, digits, spaces, '_', '-' or '.', beginning with a letter or digit"
+FIELD_NAME_PATTERN = r"^[0-9A-Za-z]([0-9A-Za-z _.-]{0,61}[0-9A-Za-z_.-])?$"
+FIELD_NAME = re.compile(FIELD_NAME_PATTERN.removesuffix("$") + r"\Z")
+FIELD_NAME_RULE = "1-63 letters, digits, spaces, '_', '-' or '.', beginning with a letter or digit and not ending in a space"
+RUN_ID_PATTERN = r"^[0-9A-Za-z][0-9A-Za-z_-]{0,63}$"
 
 
 def check_field_name(name: str) -> str:
-    if not FIELD_NAME.match(name) or name.strip() != name:
+    if not FIELD_NAME.match(name):
         raise ValueError(f"a field's name is {FIELD_NAME_RULE}")
     return name
 
 
-class LearnedField(BaseModel):
+class NumbersModel(BaseModel):
+    """A body whose numbers are numbers: JSON's true and false are refused where a number is asked
+    (pydantic would read them as 1 and 0)."""
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _not_a_boolean(cls, value, info: ValidationInfo):
+        if isinstance(value, bool) and cls.model_fields[info.field_name].annotation not in (bool, bool | None):
+            raise ValueError("a number or text is asked here, not true or false")
+        return value
+
+
+class LearnedField(NumbersModel):
     """What the robot measured of a field on its first pass (saved with the field)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -29,19 +43,23 @@ class LearnedField(BaseModel):
     headland: float | None = Field(None, ge=0, le=1000, description="m beyond the rows' ends the turns used")
 
 
-class FieldJob(BaseModel):
+class FieldJob(NumbersModel):
     """The body of ``POST /api/start``: a bad value names its key (a 422), and nothing starts."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    field: str | None = Field(None, description="the saved field this job is for (its job fills the keys not given)")
+    field: str | None = Field(
+        None,
+        json_schema_extra={"pattern": FIELD_NAME_PATTERN},
+        description="the saved field this job is for (its job fills the keys not given)",
+    )
     rows: int | None = Field(None, ge=1, le=10000, description="rows in the field: the field ends after the row count (O_F checks)")
     first_turn: Literal["auto", "left", "right"] | None = Field(
         None, description="the turn at the end of row 1 (auto: O_F finds it in the first row, at the field's edge)"
     )
     start_row: int | None = Field(None, ge=1, le=10000, description="the row the robot stands at: rows are counted from it")
     speed: float | None = Field(None, gt=0, le=10, description="m/s in the rows (at most the robot's limit)")
-    resumes: str | None = Field(None, description="the stopped run this one goes on from (links the two)")
+    resumes: str | None = Field(None, pattern=RUN_ID_PATTERN, description="the stopped run this one goes on from (links the two)")
     learned: LearnedField | None = Field(None, description="what a first pass measured (filled from the saved field)")
 
     @field_validator("field")

@@ -180,7 +180,12 @@ class DeviationWatch:
         st = automation.status
         odom_w, imu_w = self.rates.add(now, reading.pose.yaw, reading.imu_yaw)
         signals = replace(
-            automation.deviation_signals(now, sight.det), commanded_v=commanded_v, odom_v=reading.linear, odom_w=odom_w, imu_w=imu_w
+            automation.deviation_signals(now, sight.det),
+            commanded_v=commanded_v,
+            odom_v=reading.linear,
+            odom_w=odom_w,
+            imu_w=imu_w,
+            motion_known=reading.motion_known,
         )
         extra = []
         if st.help_needed is not None:
