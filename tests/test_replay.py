@@ -203,3 +203,75 @@ def test_a_video_without_odometry_is_not_moved_on_the_navigators_commands(tmp_pa
     assert abs(s["row_found_pct"] - s["row_accepted_pct"]) <= 5
     assert max(abs(st.cmd.w) for st in states) > 0.01  # the navigator did steer...
     assert all(st.pose.x == st.pose.y == st.pose.yaw == 0.0 for st in states)  # ...and nothing moved on it
+
+
+def _video_turned_from_its_row(tmp_path, degrees: float, across: float) -> Path:
+    """Simulator frames of a camera driven along a row, turned ``degrees`` from it and ``across``
+    m beside it (a hand-held camera, a robot put down askew): a video with no odometry."""
+    import math
+
+    from navigator.robot.protocols import Pose2D
+    from navigator.robot.sim.field import load_field_config
+    from navigator.robot.sim.render import default_intrinsics
+    from navigator.robot.sim.world import SimWorld
+
+    world = SimWorld.create(
+        load_field_config(str(ROOT / "scripts" / "fields" / "long-rows.toml")), seed=4, intrinsics=default_intrinsics(320, 240)
+    )
+    folder = tmp_path / "askew"
+    folder.mkdir()
+    for i in range(60):
+        x = 0.5 + 0.03 * i
+        world.robot.pose = Pose2D(x, float(world.field.row_y(1, x)) + across, math.radians(degrees))
+        cv2.imwrite(str(folder / f"f{i:04d}.png"), cv2.cvtColor(world.render().rgb, cv2.COLOR_RGB2BGR))
+    return folder
+
+
+def test_a_video_turned_from_its_row_is_steered_on_from_its_first_frames(tmp_path):
+    """Without odometry the pose stands still, so it says nothing of where the row is: the first
+    row is not held to the robot's own line (the start gate: 10 degrees, 0.15 m), and a line not
+    seen for a few frames is forgotten rather than kept where the robot no longer is."""
+    from navigator.offline.replay import replay
+    from navigator.robot.replay.recordings import open_recording
+
+    folder = _video_turned_from_its_row(tmp_path, 14.0, 0.18)
+    s = replay(open_recording(folder, None, None, None, 10.0), tmp_path / "out", record=False).summary
+    assert s["row_found_pct"] >= 95 and s["row_accepted_pct"] >= s["row_found_pct"] - 5, s
+
+
+def test_the_row_line_is_forgotten_only_without_odometry():
+    from navigator.behaviour.row_line import RowLineEstimate
+    from navigator.core.geometry import RowPose
+    from navigator.robot.protocols import Pose2D
+
+    for forget_after, stale in [(None, False), (3, True)]:
+        line = RowLineEstimate(30, 10, 0.12, 12.0)
+        line.remember(30, 10, forget_after=forget_after)
+        line.observe(Pose2D(0.0, 0.0, 0.0), RowPose(0.0, 0.0))
+        for _ in range(3):
+            line.missed()
+        assert line.stale is stale and (line.gate()[0] == float("inf")) is stale
+        line.observe(Pose2D(0.0, 0.0, 0.0), RowPose(0.0, 0.3))  # a row 0.3 m aside: the line starts there if it was stale
+        assert abs(line.line().lateral(Pose2D(0.0, 0.0, 0.0))) == pytest.approx(0.3 if stale else 0.15, abs=0.01)
+
+
+def test_real_crdld_clips_without_odometry_are_steered_on_as_often_as_seen(shared_data, weights, tmp_path):
+    """Videos made from real CRDLD test frames whose labels show the camera on a row (a window
+    driving up the rows of one frame, swaying across them; no odometry), eight taken evenly by
+    number: the navigator steers on the row on nearly every frame perception finds it (it once
+    took the row on a third of them)."""
+    from harness.crdld_video import base_frames, write_clip
+    from navigator.offline.replay import replay
+    from navigator.perception.pipeline import Detector
+    from navigator.robot.replay.recordings import open_recording
+
+    detector = Detector(threads=2)
+    found = accepted = 0.0
+    bases = base_frames(shared_data, "test", count=8)
+    for base in bases:
+        clip = write_clip(base, tmp_path / base.stem, frames=30)
+        s = replay(open_recording(clip, None, None, None, 10.0), tmp_path / f"out-{base.stem}", detector=detector, record=False).summary
+        assert s["frames"] == 30, s
+        found += s["row_found_pct"] / len(bases)
+        accepted += s["row_accepted_pct"] / len(bases)
+    assert found >= 80 and accepted >= found - 10, (found, accepted)

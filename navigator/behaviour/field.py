@@ -184,6 +184,7 @@ class FieldNavigator:
         self.row_start: tuple[float, float] | None = None
         self.row_length: float | None = None
         self.headland_used: float | None = None  # m the turns went beyond the rows' ends (odometry)
+        self.pose_means_motion = True  # False: the pose stands still while the robot moves (a video)
         self.bottom_view = self.ground.bottom_view()
 
     # -- the parts, for callers that look in ---------------------------------------------------
@@ -245,10 +246,12 @@ class FieldNavigator:
         stands still) the row line is the row as the last few frames saw it, not an estimate in
         an odometry frame the robot did not keep still in."""
         c = self.config
+        self.pose_means_motion = known
         if known:
             self.following.row_line.remember(c.row_estimate_frames, c.row_prior_frames)
         else:
-            self.following.row_line.remember(c.unknown_motion_frames, min(c.row_prior_frames, c.unknown_motion_frames))
+            frames = c.unknown_motion_frames
+            self.following.row_line.remember(frames, min(c.row_prior_frames, frames), forget_after=frames)
 
     def deviation_signals(self, t: float, det: Detection | None) -> DeviationSignals:
         return deviation_signals(self, t, det)
@@ -276,9 +279,10 @@ class FieldNavigator:
         st.behaviour, st.fsm_state = Behaviour.ROW_FOLLOWING, None
         if self.row_start is None:
             self.row_start = (pose.x, pose.y)
-            if st.row_index == self.ends.first_index and self.following.row_line.prior is None:
+            if st.row_index == self.ends.first_index and self.following.row_line.prior is None and self.pose_means_motion:
                 # the robot is set down at the start of the first row, roughly along it: until the
                 # row is seen, a row far to the side of the robot or across its heading is a neighbour
+                # (a pose that stands still, a replayed video's, says nothing of where the row is)
                 self.following.row_line.prior = RowPrior(pose.yaw, (pose.x, pose.y), c.start_gate, c.start_heading_gate_deg)
         step = self.following.step(dt, pose, frame, det, self.row_start, self.row_length)
         if step.failure is not None:

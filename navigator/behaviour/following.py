@@ -132,10 +132,14 @@ class RowFollowing:
         events: list[Event] = []
         prior_line = self.row_line.line()
         self.gap.new_frame()
+        if self.row_line.stale:
+            self.follower.reacquire()
         view = st.view = self._view(pose, det, prior_line, events)
         st.lateral_m = st.heading_error_deg = None
         if view is not None:
             self._observe(pose, frame, det, view)
+        else:
+            self.row_line.missed()
         st.votes = dict(self.turn_vote.votes)
         line = self.row_line.line()
         heading = line.heading if line else pose.yaw

@@ -61,24 +61,38 @@ class RowLineEstimate:
         self.gate_deg = gate_deg
         self.samples: deque[tuple[float, float, float]] = deque(maxlen=frames)
         self.prior: RowPrior | None = None
+        self.forget_after: int | None = None  # frames without the row after which the line is forgotten
+        self.misses = 0  # frames in a row whose row was not taken
 
     def restart(self, prior: RowPrior | None) -> None:
         """A new row: no samples, only the prior."""
         self.samples = deque(maxlen=self.frames)
         self.prior = prior
+        self.misses = 0
 
-    def remember(self, frames: int, prior_frames: int) -> None:
+    def remember(self, frames: int, prior_frames: int, forget_after: int | None = None) -> None:
         """How many frames the estimate keeps and how long the prior holds: fewer while nothing
         measures the robot's motion, as each sample is the row seen from a pose that stood still
-        while the robot did not."""
+        while the robot did not. Then (``forget_after``) a line not seen for that many frames is
+        forgotten: where the robot went meanwhile is unknown, so the next row in view starts it."""
+        self.forget_after = forget_after
         if (frames, prior_frames) != (self.frames, self.prior_frames):
             self.frames, self.prior_frames = frames, prior_frames
             self.samples = deque(self.samples, maxlen=frames)
+
+    @property
+    def stale(self) -> bool:
+        return self.forget_after is not None and self.misses >= self.forget_after
+
+    def missed(self) -> None:
+        """A frame whose row was not taken (none in view, or none on the line)."""
+        self.misses += 1
 
     def restart_at(self, prior: RowPrior) -> None:
         """The robot was moved by hand: its line where it stands replaces the samples."""
         self.samples.clear()
         self.prior = prior
+        self.misses = 0
 
     @property
     def on_prior(self) -> bool:
@@ -106,7 +120,10 @@ class RowLineEstimate:
         still be this row. While the line is the prior, its place is a guess (d_r and the turns
         carry errors) but its direction is good (rows are parallel): the gate is as wide as the
         prior's across and narrow in angle. Once the row's own samples carry the line, it is
-        narrow across and follows the row's bends in angle."""
+        narrow across and follows the row's bends in angle. A stale line (see ``remember``) takes
+        any row."""
+        if self.stale:
+            return math.inf, math.pi
         if self.on_prior:
             assert self.prior is not None
             return max(self.gate_m, self.prior.gate_m), math.radians(self.prior.gate_deg)
@@ -114,6 +131,10 @@ class RowLineEstimate:
 
     def observe(self, pose, seen: RowPose) -> None:
         """A frame's row, seen from ``pose``: one sample of the line's direction and a point on it."""
+        if self.stale:
+            self.samples.clear()
+            self.prior = None
+        self.misses = 0
         heading = wrap_angle(pose.yaw - seen.heading_error)
         nx, ny = -math.sin(heading), math.cos(heading)
         self.samples.append((heading, pose.x - seen.lateral_offset * nx, pose.y - seen.lateral_offset * ny))

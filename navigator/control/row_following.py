@@ -68,6 +68,12 @@ class RowFollower:
         self.rejected = 0
         self.last_line: RowLine | None = None
 
+    def reacquire(self) -> None:
+        """Judge the next line as a first one (by the acquisition limits), not against the tracked
+        line: where that line went is unknown (no odometry, and the row not taken for a while)."""
+        self._filtered = None
+        self.last_line = None
+
     @staticmethod
     def image_error(line: RowLine, cfg: RowFollowingConfig) -> tuple[float, float]:
         """(Δθ in rad, ΔL as a fraction of the image width)."""
