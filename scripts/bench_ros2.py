@@ -167,10 +167,10 @@ def main() -> int:
         tmp = Path(a.work or d)
         tmp.mkdir(parents=True, exist_ok=True)
         if a.stock:
-            report["stock_rclpy_latency"] = stock_latency(a.stock.split(","), a.stock_seconds, tmp)
+            report["stock_rclpy_latency"] = {"date": report["date"], **stock_latency(a.stock.split(","), a.stock_seconds, tmp)}
             if a.json and Path(a.json).exists():
                 old = json.loads(Path(a.json).read_text())
-                report.update({k: old[k] for k in ("over_dds", "in_process", "replay") if k in old})
+                report.update({k: old[k] for k in ("date", "over_dds", "in_process", "replay") if k in old})
             emit_report(report, a.json)
             return 0
         if not a.skip_loop:
