@@ -3,7 +3,7 @@
 field stopped and resumed.
 
     python scripts/bench_jobs.py targets [--seed 0] [--jobs 2] --json docs/bench/jobs.json
-    python scripts/bench_jobs.py wrong   [--seed 0] [--jobs 2] --json docs/bench/jobs.json
+    python scripts/bench_jobs.py wrong   [--seed 0] [--jobs 2] [--field paper-sugar-beet] --json docs/bench/jobs.json
     python scripts/bench_jobs.py resume  [--seed 0] --json docs/bench/jobs.json
     python scripts/bench_jobs.py api     --json docs/bench/jobs.json
 
@@ -129,8 +129,7 @@ def part_targets(seed: int, jobs: int) -> dict:
     }
 
 
-def part_wrong(seed: int, jobs: int) -> dict:
-    field = "paper-sugar-beet"
+def part_wrong(seed: int, jobs: int, field: str = "paper-sugar-beet") -> dict:
     n = sown_rows(field)
     out = []
     for rows in (n - 1, n + 1):
@@ -220,6 +219,7 @@ def main() -> int:
     ap.add_argument("part", choices=("targets", "wrong", "resume", "api"))
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--field", default="paper-sugar-beet", help="wrong: the field (default the paper's)")
     ap.add_argument("--json", default=None)
     a = ap.parse_args()
     from navigator.evaluate.report import emit_report, new_report
@@ -229,7 +229,7 @@ def main() -> int:
     if a.part == "targets":
         part = part_targets(a.seed, a.jobs)
     elif a.part == "wrong":
-        part = part_wrong(a.seed, a.jobs)
+        part = part_wrong(a.seed, a.jobs, a.field)
     elif a.part == "resume":
         part = part_resume(a.seed)
     else:

@@ -178,3 +178,18 @@ def test_the_robot_is_set_down_at_the_start_of_row_k_from_its_corner():
     with pytest.raises(ValueError, match="rows to drive"):
         row_start(f, "S1", len(sown) + 1)
     assert "take over and drive it there" in NullLink().place(3)  # a real robot is driven there
+
+
+def test_a_wrong_row_count_answered_from_the_alert_ends_the_field_whole(tmp_path):
+    """`tiny` has 4 rows: a job of 3 is asked about at row 3's end and continued, a job of 5 at row
+    4's and ended; every corner covers the field without touching a plant. (The question's hold
+    once reset the row follower: on S4 it then steered 30 degrees off a short row and ran over 9
+    plants.)"""
+    from navigator.offline.trial import TrialOptions, run_trial
+
+    for rows, row, answer in [(3, 3, "chose_continue"), (5, 4, "chose_end")]:
+        res = run_trial(TrialOptions(field="tiny", rows=rows, operator="auto", record=False, jobs=2, out=tmp_path / f"rows{rows}"))
+        assert res.summary["coverage_pct"] == 100.0 and res.summary["crop_damage"] == 0, (rows, res.summary["outcomes"])
+        for r in res.records:
+            asked = [(a["row"], a["resolution"]) for a in r.alerts if a["kind"] == "field_end"]
+            assert asked == [(row, answer)], (rows, r.corner, asked)

@@ -97,3 +97,11 @@ def test_serving_never_imports_training():
     )
     p = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stdout + p.stderr
+
+
+def test_the_readme_stays_a_front_page():
+    """At most 120 lines, and a headline table of at most ten rows (the rest is docs/BENCHMARKS.md)."""
+    lines = (ROOT / "README.md").read_text().splitlines()
+    assert len(lines) <= 120, len(lines)
+    table = [ln for ln in lines if ln.startswith("| ") and not ln.startswith("| |")]
+    assert 0 < len(table) <= 10, len(table)

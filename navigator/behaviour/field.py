@@ -226,7 +226,9 @@ class FieldNavigator:
         where the robot stands, as at a start) and the EOR vote starts over. A manoeuvre goes on
         from its state after a plain resume; after the operator drove the robot (``moved``), from
         the state that fits where they left it, or, where none does, the run asks them to put the
-        robot in a row (``help_needed``)."""
+        robot in a row (``help_needed``). A row's end held for the operator's answer keeps its row
+        line unless the robot was driven: the switch that follows the answer leaves along it (from
+        where the robot stands, just after entering a short row, the line may be turned or aside)."""
         events: list[Event] = []
         self.status.help_needed = None
         sw = self.switcher
@@ -237,8 +239,10 @@ class FieldNavigator:
             else:
                 events.append(Event(f"row switch goes on from {fit.value}: where the operator left the robot"))
                 sw.resume_at(fit, pose)
-        self.following.on_resume(pose, in_row=not self.switching.active)
-        self.follower.reset()
+        keep_line = self.pending is not None and not moved
+        self.following.on_resume(pose, in_row=not self.switching.active and not keep_line)
+        if not keep_line:
+            self.follower.reset()
         return events
 
     def motion_known(self, known: bool) -> None:
