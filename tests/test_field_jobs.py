@@ -193,3 +193,17 @@ def test_a_wrong_row_count_answered_from_the_alert_ends_the_field_whole(tmp_path
         for r in res.records:
             asked = [(a["row"], a["resolution"]) for a in r.alerts if a["kind"] == "field_end"]
             assert asked == [(row, answer)], (rows, r.corner, asked)
+
+
+def test_a_wrong_first_turn_out_of_the_field_holds_and_asks(tmp_path):
+    """S1's field edge is on its right: told to turn right, the robot does, with a notice, and finds
+    no row in the row it drove outside the field; it holds and asks instead of switching on
+    imaginary rows by odometry (it once drove on until the trial's time ran out)."""
+    from navigator.offline.trial import TrialOptions, run_trial
+
+    res = run_trial(TrialOptions(field="tiny", direction="right", corners=("S1",), record=False, jobs=1, out=tmp_path))
+    (r,) = res.records
+    kinds = {(a["kind"], a["severity"]) for a in r.alerts}
+    assert ("first_turn", "notice") in kinds and ("row_lost", "takeover_request") in kinds, r.alerts
+    assert r.crop_damage == 0 and r.switches[0]["side"] == "right"
+    assert any("outside the field" in a["cause"] for a in r.alerts if a["kind"] == "row_lost")

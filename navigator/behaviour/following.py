@@ -50,6 +50,7 @@ class RowFollowing:
         self.gap = GapWatch(c.gap_travel)
         self.turn_vote = self._new_turn_vote()
         self._gate_reported = False  # this row's "not taken" told once
+        self.seen_in_row = False  # a row was taken in this row (the odometry's row end needs one)
 
     def _new_turn_vote(self) -> TurnVote:
         c = self.config
@@ -63,6 +64,7 @@ class RowFollowing:
         self.gap.reset()
         self.gap.new_frame()
         self._gate_reported = False
+        self.seen_in_row = False
 
     def on_resume(self, pose: Pose2D | None, in_row: bool) -> None:
         """After a takeover: the row line is where the operator left the robot (in a row), and
@@ -137,6 +139,7 @@ class RowFollowing:
         view = st.view = self._view(pose, det, prior_line, events)
         st.lateral_m = st.heading_error_deg = None
         if view is not None:
+            self.seen_in_row = True
             self._observe(pose, frame, det, view)
         else:
             self.row_line.missed()
@@ -181,6 +184,9 @@ class RowFollowing:
         if gap.started:
             events.append(Event(f"no row in view {along:.1f} m into row {row}: driving on along it (a gap?)"))
         if row_length is not None and along >= row_length - 0.5 * c.eor_trigger:
+            if not self.seen_in_row:  # a whole row with no row in view: no gap, no field (a wrong first turn?)
+                lost = f"no row in view in all of row {row} ({along:.1f} m): is the robot outside the field?"
+                return FollowStep(VelocityCommand.stop(), events, lost=lost)
             # the row should end about here and no end is in view: the end of the row by odometry
             events.append(Event(f"no row in view near the known row end ({row_length:.1f} m): end of row by odometry"))
             return FollowStep(VelocityCommand.stop(), events, RowEnd(row_length, line.heading, line, None))
