@@ -152,6 +152,8 @@ def run_clean(case: dict) -> dict:
         "outcome": final.mode.value,
         "cause": final.cause,
         "km": round(world.robot.distance / 1000, 4),
+        "rows_done": final.rows_done,
+        "crop_damage": len(world.damaged),
         "warnings": sum(1 for r in recs if r.alert.severity.value == "warning" or any(h.get("severity") == "warning" for h in r.history)),
         "takeover_requests": sum(
             1
@@ -224,6 +226,8 @@ def main() -> int:
             "warnings_per_10km": round(10 * warnings / km, 2) if km else None,
             "takeover_requests": sum(r["takeover_requests"] for r in rows),
             "notices": sum(r["notices"] for r in rows),
+            "all_done": all(r["outcome"] == "done" for r in rows),
+            "crop_damage": sum(r["crop_damage"] for r in rows),
             "seeds": seeds,
             "fields": fields,
         }

@@ -47,7 +47,7 @@ def test_off_its_row_a_warning_then_a_takeover_request():
     assert first == pytest.approx(C.raise_after_s, abs=0.11)  # held 0.3 s before it is raised
     changes = run(DeviationMonitor(), lambda t: row(t, lateral_m=0.16, rows_seen=((0.16, 0.0),)), 1.0)
     assert (AlertKind.OFF_ROW, Severity.TAKEOVER_REQUEST) in kinds(changes)
-    assert "16 cm right of its row" in next(ch.cause for _, ch in changes if ch.kind is AlertKind.OFF_ROW) or True
+    assert "16 cm left of its row" in next(ch.cause for _, ch in changes if ch.kind is AlertKind.OFF_ROW)
 
 
 def test_a_wheel_predicted_to_cross_the_row_ahead():

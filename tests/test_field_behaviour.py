@@ -502,3 +502,20 @@ def test_in_the_first_row_an_eor_with_rows_resuming_beyond_it_is_a_gap():
     nav = make(initial_turn="left")
     x, _ = drive(nav, 0.0, det_with_eor(6.0, resume=True), 170)
     assert nav.status.behaviour == "row_following" and x > 5.0  # rows beyond: a gap, driven on
+
+
+@pytest.mark.parametrize(("yaw", "kept"), [(0.05, True), (math.pi / 2, False)])
+def test_a_takeover_near_the_rows_end_keeps_the_end_seen_before(yaw, kept):
+    """Odometry counts the driving by hand, so an end seen before a takeover stays where it was
+    on the ground while the robot still faces along its row: released within a couple of metres
+    of it (closer than the camera sees), the robot must not drive on blind past it. Turned across
+    the rows, the vote starts over."""
+    nav = make()
+    nav.start_row(None, (0.0, 0.0))
+    f = nav.following
+    f.row_line.restart_at(RowPrior(0.0, (0.0, 0.0), 0.3, 20.0))
+    for _ in range(8):
+        f.eor.add(6.5)
+    assert f.eor.confirmed() == pytest.approx(6.5)
+    nav.on_resume(Pose2D(5.4, 0.02, yaw), moved=True)
+    assert (f.eor.confirmed() is not None) is kept

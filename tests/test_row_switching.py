@@ -204,6 +204,22 @@ def test_a_row_end_seen_short_of_the_headland_is_driven_on_to_it():
             assert short[0].startswith(f"row end seen {headland - seen:.2f} m short")
 
 
+def test_a_row_end_seen_a_little_short_is_a_notice_and_far_short_a_warning():
+    """A row end seen 0.4 m short of the headland line is the robot's own to see to (it drives
+    on to the line): a notice. Seen 0.8 m short, a metre of plants went unseen: a warning."""
+    for seen, severity in ((5.6, "notice"), (5.2, "warning")):
+        sw = RowSwitcher(plan(eor_along=seen, headland_end=6.0, reference=False))
+        robot, script, severities = IdealRobot(Pose2D(3.2, 0.0, 0.0)), good_script(), []
+        for _ in range(2000):
+            out = sw.step(SwitchInput(DT, robot.pose, **script(sw.state, robot.pose)))
+            if out.warning:
+                severities.append(out.warning_severity)
+            if not sw.active:
+                break
+            robot.apply(out.cmd)
+        assert severities == [severity], (seen, severities)
+
+
 def test_the_turns_clear_the_headland_line_where_this_row_ends_short_of_it():
     """A row whose first seeds are missing really ends short of the headland line, inside the
     tolerance, so its end is believed; but the next row may reach the line, and the spot turn F

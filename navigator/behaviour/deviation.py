@@ -5,7 +5,8 @@ what a real robot knows, never the simulator's truth:
   is at its limit;
 - the followed line jumping by a share of the row spacing (a flip to a neighbour);
 - the row's support in the mask;
-- the wheels' tracks, predicted from the row seen ahead, crossing it;
+- the wheels' tracks, predicted from the row seen ahead, crossing it, or reaching a crop plant
+  seen off the row line (``navigator.behaviour.plant_map``: a stretch sown off its line);
 - commanded against odometry motion (stuck), and odometry's turning against the IMU's (slip);
 - a row lost, and the row-end and switch checks, raised elsewhere as alerts of their kind.
 
@@ -20,6 +21,7 @@ import math
 from collections import deque
 from dataclasses import dataclass, field
 
+from navigator.behaviour.plant_map import PlantMapConfig
 from navigator.core.messages import AlertKind, Severity
 
 RANK = {Severity.NOTICE: 0, Severity.WARNING: 1, Severity.TAKEOVER_REQUEST: 2}
@@ -41,13 +43,19 @@ class DeviationConfig:
     plant_margin_m: float = 0.04  # a plant's half width beside a wheel
     wheel_warn_s: float = 2.0  # a wheel predicted to cross the row within this: a warning
     wheel_takeover_s: float = 0.8  # within this: a takeover request
+    wheel_front_m: float = 0.17  # the front wheels ahead of the robot's centre (wheelbase 0.34)
+    plant_warn_s: float = 3.0  # a crop plant off the row line in a wheel's track, reached within this: a warning
+    plants: PlantMapConfig = field(default_factory=PlantMapConfig)  # which plants off the row line are crop plants
     drift_min_rate: float = 0.12  # m/s: the straddled row moving across faster than the camera's noise makes it seem to
+    sideways_min_rate: float = 0.06  # m/s: the plants in view sliding across this fast (a sideslip odometry does not count)
     drift_t: float = 3.0  # ...and by this many standard errors of the fitted rate (a steady drift, not the jitter)
     stuck_speed: float = 0.02  # m/s the wheels measure below while driven...
     stuck_command: float = 0.1  # ...at least this
     stuck_warn_s: float = 1.5
     stuck_takeover_s: float = 3.0
     slip_rate: float = 0.15  # rad/s between odometry's and the IMU's turning
+    ground_slip_share: float = 0.7  # the row's plants passing the camera slower than this share of odometry's speed: slip
+    ground_slip_min_v: float = 0.1  # m/s odometry counts, at least, for that check
     settle_m: float = 0.4  # a new row's first metres: the robot is still entering it (no off-row alerts)
     raise_after_s: float = 0.3  # a cause held this long raises its alert
     wheel_raise_after_s: float = 0.15  # a wheel about to reach a row: sooner
@@ -64,6 +72,7 @@ class DeviationSignals:
     lateral_m: float | None = None  # the robot left of the row it follows (camera)
     heading_deg: float | None = None  # turned left of it
     rows_seen: tuple[tuple[float, float], ...] = ()  # (robot left of it m, turned left of it deg) of each row seen: TSM's and the followed
+    plants_ahead: tuple[tuple[float, float], ...] = ()  # crop plants seen off the row line (forward, left m; robot frame)
     steering_saturated: bool = False
     row_spacing: float | None = None
     support: float | None = None  # the row's support in the mask (0-1)
@@ -73,6 +82,8 @@ class DeviationSignals:
     odom_v: float = 0.0
     odom_w: float = 0.0
     imu_w: float | None = None
+    ground_sideways: float | None = None  # m/s the plants in view move to the robot's left (it slides right)
+    ground_motion: tuple[float, float] | None = None  # (m/s the row's plants pass the camera, m/s odometry counted) over the last second
     motion_known: bool = True  # False: no odometry (a replayed video): no stuck or slip verdict
 
 
@@ -119,7 +130,7 @@ class DeviationMonitor:
         out: list[Candidate] = []
         settled = s.in_row and s.along is not None and s.along >= self.config.settle_m
         if settled:
-            out += self._off_row(s) + self._steering(s) + self._jump(s) + self._weak(s) + self._wheels(s)
+            out += self._off_row(s) + self._steering(s) + self._jump(s) + self._weak(s) + self._wheels(s) + self._plants(s)
         else:
             self._last_lateral, self._sat_since = None, None
         out += self._stuck(s) + self._slip(s)
@@ -168,7 +179,8 @@ class DeviationMonitor:
         y(x) = -lateral - x tan(heading), and the wheels' band (their edges, widened by a plant's
         half width) lies between ``wheel_inner_m`` and ``wheel_outer_m`` either side. The row is
         reached where y(x) enters the band (x / speed away), or, for the row the robot straddles,
-        where its drift across (a slope's sideslip) takes it."""
+        where its drift across (a slope's sideslip) takes it: the plants in view sliding across, or
+        where none are matched from frame to frame, the row's own drift."""
         c = self.config
         if not s.rows_seen:
             self._drift.clear()
@@ -186,8 +198,10 @@ class DeviationMonitor:
             x = band_entry(y0, slope, lo, hi)
             if x is not None and s.speed > 0.02 and (best is None or x / s.speed < best[0]):
                 best = (x / s.speed, y0 + slope * x, y0)
-        rate = self._drift_rate()
-        if rate is not None and abs(rate) >= c.drift_min_rate:
+        rate, least = self._drift_rate(), c.drift_min_rate
+        if s.ground_sideways is not None:  # the plants in view sliding across: the same drift, measured directly
+            rate, least = s.ground_sideways, c.sideways_min_rate
+        if rate is not None and abs(rate) >= least:
             t = band_entry(-near[0], rate, lo, hi)
             if t is not None and (best is None or t < best[0]):
                 best = (t, -near[0] + rate * t, -near[0])
@@ -198,6 +212,21 @@ class DeviationMonitor:
         sev = Severity.TAKEOVER_REQUEST if eta <= c.wheel_takeover_s else Severity.WARNING
         cause = f"the {wheel} wheels will reach {where} in {eta:.1f} s" if eta >= 0.05 else f"the {wheel} wheels are on {where}"
         return [Candidate(AlertKind.WHEEL_ON_ROW, sev, cause)]  # fmt: skip
+
+    def _plants(self, s: DeviationSignals) -> list[Candidate]:
+        """A crop plant seen off the row line that a wheel will reach on the robot's heading: the
+        nearest one in the wheels' band (edges widened by a plant's half width)."""
+        c = self.config
+        lo, hi = c.wheel_inner_m - c.plant_margin_m, c.wheel_outer_m + c.plant_margin_m
+        reach = c.wheel_front_m + c.plant_warn_s * max(s.speed, 0.02)
+        for x, y in s.plants_ahead:  # nearest first
+            if -c.wheel_front_m <= x <= reach and lo <= abs(y) <= hi:
+                eta = max(0.0, x - c.wheel_front_m) / max(s.speed, 0.02)
+                sev = Severity.TAKEOVER_REQUEST if eta <= c.wheel_takeover_s else Severity.WARNING
+                wheel, off = "left" if y > 0 else "right", f"{100 * abs(y):.0f} cm {'left' if y > 0 else 'right'} of the centre line"
+                cause = f"the {wheel} wheels will reach a crop plant off its row ({off}) in {eta:.1f} s"
+                return [Candidate(AlertKind.WHEEL_ON_ROW, sev, cause)]
+        return []
 
     def _drift_rate(self) -> float | None:
         """m/s the straddled row moves across the robot (least squares over the last 0.6 s), or
@@ -230,6 +259,7 @@ class DeviationMonitor:
         return [Candidate(AlertKind.STUCK, sev, f"driven at {s.commanded_v:.2f} m/s for {held:.1f} s, the wheels do not turn (stuck?)")]
 
     def _slip(self, s: DeviationSignals) -> list[Candidate]:
+        """The wheels turning against the IMU, or counting more than the ground passing in view."""
         c, out = self.config, []
         if s.motion_known and s.imu_w is not None and abs(s.odom_w - s.imu_w) >= c.slip_rate:
             self._slip_since = s.t if self._slip_since is None else self._slip_since
@@ -238,6 +268,11 @@ class DeviationMonitor:
                                      f"the wheels turn {s.odom_w:+.2f} rad/s, the IMU {s.imu_w:+.2f} rad/s: the wheels slip"))  # fmt: skip
         else:
             self._slip_since = None
+        if s.motion_known and s.ground_motion is not None and not out:
+            seen, counted = s.ground_motion
+            if counted >= c.ground_slip_min_v and seen < c.ground_slip_share * counted:
+                cause = f"the wheels count {counted:.2f} m/s, the row passes the camera at {seen:.2f} m/s: the wheels slip"
+                out.append(Candidate(AlertKind.SLIP, Severity.WARNING, cause))
         return out
 
     # -- raising and clearing ----------------------------------------------------------------------------

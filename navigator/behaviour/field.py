@@ -365,7 +365,7 @@ class FieldNavigator:
         if out.event:
             events.append(Event(out.event))
         if out.warning:
-            events.append(OperatorWarning.of(out.warning))
+            events.append(OperatorWarning.of(out.warning, out.warning_severity))
         if result.entered_g:
             self.follower.reset()
         if result.ended is None:

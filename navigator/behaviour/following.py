@@ -15,7 +15,7 @@ from navigator.behaviour.views import GroundView, RowView, on_expected_line, tsm
 from navigator.behaviour.votes import RowsBeside, TurnVote
 from navigator.control.row_following import RowFollower
 from navigator.core.events import Event
-from navigator.core.geometry import Line2D
+from navigator.core.geometry import Line2D, wrap_angle
 from navigator.perception.pipeline import Detection
 from navigator.robot.protocols import CameraFrame, Pose2D, VelocityCommand
 
@@ -68,11 +68,17 @@ class RowFollowing:
 
     def on_resume(self, pose: Pose2D | None, in_row: bool) -> None:
         """After a takeover: the row line is where the operator left the robot (in a row), and
-        the EOR vote and the gap start over."""
+        the gap starts over. The EOR vote is kept where the robot still faces along its row:
+        odometry counted the driving by hand, so the row's end seen before stays where it was on
+        the ground (left within a couple of metres of it, the camera, which sees from 1.2 m on,
+        would not see it again)."""
+        line = self.row_line.line()
+        along_row = pose is not None and line is not None and abs(wrap_angle(pose.yaw - line.heading)) < math.radians(25.0)
         if pose is not None and in_row:
             c = self.config
             self.row_line.restart_at(RowPrior(pose.yaw, (pose.x, pose.y), c.start_gate, c.start_heading_gate_deg))
-        self.eor.reset()
+        if not along_row:
+            self.eor.reset()
         self.gap.reset()
 
     def _gate(self, pose: Pose2D, view: RowView | None, line: Line2D | None, events: list[Event]) -> RowView | None:

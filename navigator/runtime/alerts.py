@@ -5,9 +5,11 @@ robot in its row, a takeover request stops it and holds the run."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, replace
 
 from navigator.behaviour.deviation import RANK, AlertChange, Candidate, DeviationConfig, DeviationMonitor, DeviationSignals
+from navigator.behaviour.plant_map import GroundMotion, PlantMap, vegetation_blobs
 from navigator.core.messages import CHOICES, AlertKind, AlertMsg, Choice, PoseMsg, Severity
 
 
@@ -136,8 +138,6 @@ class TurnRates:
         self.samples: list[tuple[float, float, float | None]] = []  # (t, odometry yaw, imu yaw)
 
     def add(self, t: float, odom_yaw: float, imu_yaw: float | None) -> tuple[float, float | None]:
-        import math
-
         self.samples.append((t, odom_yaw, imu_yaw))
         while len(self.samples) > 2 and t - self.samples[1][0] >= self.WINDOW_S:
             self.samples.pop(0)
@@ -167,14 +167,37 @@ class DeviationWatch:
         self.board = AlertBoard(config)
         self.act = act
         self.rates = TurnRates()
+        self.plants = PlantMap(self.board.config.plants)
+        self.motion = GroundMotion(self.board.config.plants)
 
     def reset(self) -> None:
         self.board.reset()
         self.rates = TurnRates()
+        self.plants.reset()
+        self.motion.reset()
+
+    def _plants(self, now: float, automation, sight, pose, signals: DeviationSignals) -> DeviationSignals:
+        """The plants in view: how fast they pass the camera (whenever a frame comes), and, while
+        the robot follows its row past its first metres (where the row line is known), the crop
+        plants off the row line the wheels may meet, forgotten when it leaves the row. Without
+        odometry (a replayed video) neither: the pose that would place them stands still."""
+        st, c = automation.status, self.board.config
+        if not signals.motion_known:
+            return signals
+        blobs = None
+        if sight.frame is not None:
+            blobs = vegetation_blobs(sight.frame.rgb, automation.ground.k, automation.ground.mount, c.plants)
+            self.motion.observe(now, blobs, pose)
+        if not signals.in_row or signals.along is None or signals.along < c.settle_m:
+            self.plants.reset()
+            return replace(signals, ground_motion=self.motion.speeds(now), ground_sideways=self.motion.sideways(now))
+        if blobs is not None:
+            known = st.lateral_m is not None and st.heading_error_deg is not None
+            self.plants.observe(blobs, pose, (st.lateral_m, math.radians(st.heading_error_deg)) if known else None)
+        m = self.motion
+        return replace(signals, plants_ahead=self.plants.ahead(pose), ground_motion=m.speeds(now), ground_sideways=m.sideways(now))
 
     def step(self, now: float, automation, sight, pose, reading, commanded_v: float, events: list) -> Effect:
-        from dataclasses import replace
-
         from navigator.core.events import JobNotice, OperatorWarning, ReentryDoubt
 
         st = automation.status
@@ -187,6 +210,7 @@ class DeviationWatch:
             imu_w=imu_w,
             motion_known=reading.motion_known,
         )
+        signals = self._plants(now, automation, sight, pose, signals)
         extra = []
         if st.help_needed is not None:
             extra.append(Candidate(AlertKind.ROW_LOST, Severity.TAKEOVER_REQUEST, st.help_needed, instant=True))
@@ -194,7 +218,7 @@ class DeviationWatch:
             extra.append(Candidate(AlertKind.FIELD_END, Severity.TAKEOVER_REQUEST, st.question, instant=True))
         for e in events:
             if isinstance(e, OperatorWarning):
-                extra.append(Candidate(AlertKind.ROW_END, Severity.WARNING, e.message or e.text, instant=True))
+                extra.append(Candidate(AlertKind.ROW_END, Severity(e.severity), e.message or e.text, instant=True))
             elif isinstance(e, ReentryDoubt):
                 extra.append(Candidate(AlertKind.REENTRY, Severity.NOTICE, e.text, instant=True))
             elif isinstance(e, JobNotice):

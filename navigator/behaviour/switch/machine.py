@@ -195,7 +195,8 @@ class RowSwitcher:
             out = self._handlers[self.state](inp)
             short = self.plan.headland_end - self.row_end.seen  # type: ignore[operator]
             note = f"row end seen {short:.2f} m short of where the rows ended on this headland (last plants unseen?)"
-            return SwitchOutput(out.cmd, out.state, out.event, out.failure, f"{note}: on to {c.headland_tolerance:.2f} m of it")
+            severity = "warning" if short >= c.short_end_warn_m else "notice"
+            return SwitchOutput(out.cmd, out.state, out.event, out.failure, f"{note}: on to {c.headland_tolerance:.2f} m of it", severity)
         return self._handlers[self.state](inp)
 
 

@@ -34,6 +34,7 @@ class RowSwitchConfig:
     # m: a row end seen this much short of where the earlier rows ended on its headland is its last
     # plants unseen, not a shorter row (one missing last seed, 0.16-0.2 m, is believed)
     headland_tolerance: float = 0.2
+    short_end_warn_m: float = 0.5  # a row end seen this much short of it: a warning (less: a notice; the robot drives on to it)
     row_frames: int = 3  # G: frames in a row with the row found
     inside: float = 0.3  # G: m inside the row (past the EOR line) to count as entered
     reentry_search: float = 3.0  # G: m driven without finding the row before giving up
@@ -86,6 +87,7 @@ class SwitchOutput:
     event: str | None = None
     failure: str | None = None
     warning: str | None = None  # for the operator to look at, in words (the camera missed the row's last plants)
+    warning_severity: str = "warning"  # navigator.core.messages.Severity: "notice" where the robot saw to it itself
 
 
 @dataclass(frozen=True)

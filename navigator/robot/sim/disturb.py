@@ -130,6 +130,7 @@ class Disturber:
         else:  # kink: a smooth bump across the row, its peak MAGNITUDE cm off the line
             u = (f.plant_x[i, on] - a) / max(b - a, 1e-6)
             f.plant_dy[i, on] += d.magnitude / 100 * np.sin(np.pi * u) ** 2
+            f.sown_off = max(f.sown_off, abs(d.magnitude) / 100)
 
     def occlusion(self) -> float:
         """The share of the image covered now (0: none)."""

@@ -148,6 +148,7 @@ class Field:
     sown: np.ndarray  # (rows,) bool: the row was sown (tramlines' rows are not)
     cell: float = 0.01
     weed_patches: list = dataclasses.field(default_factory=list)  # (x0, x1, density): dense weeds across the rows (a disturbance)
+    sown_off: float = 0.0  # m: the farthest a stretch of a row is sown off its line (a disturbance), which the renderer must reach
 
     @property
     def rows(self) -> int:

@@ -26,7 +26,7 @@ def draw_plants(rd: FieldRenderer, pose: Pose2D, rgb_flat, plant_mask, depth) ->
     e = u - i * sp
     if f.row_offset.any():
         e -= f.row_offset.astype(np.float32)[i]
-    cand = inside & (np.abs(e) < r_max)
+    cand = inside & (np.abs(e) < r_max + np.float32(f.sown_off))
     sel = np.flatnonzero(cand)
     if sel.size == 0:
         return
