@@ -2,7 +2,7 @@
 """The deviation monitor, measured (issue 34): disturbances caught, false alarms on undisturbed
 runs, and the whole loop with a simulated operator.
 
-    python scripts/bench_alerts.py caught [--cases 20] [--jobs 2] --json docs/bench/alerts.json
+    python scripts/bench_alerts.py caught [--cases 20] [--kinds all] [--jobs 2] --json docs/bench/alerts.json
     python scripts/bench_alerts.py clean  [--seeds 1] [--fields all] [--jobs 2] --json docs/bench/alerts.json
     python scripts/bench_alerts.py loop   [--jobs 2] --json docs/bench/alerts.json
 
@@ -107,7 +107,7 @@ def run_case(case: dict) -> dict:
 
 def summarise_caught(rows: list[dict]) -> dict:
     out = {}
-    for kind in SPREAD:
+    for kind in sorted({r["kind"] for r in rows}, key=list(SPREAD).index):
         rs = [r for r in rows if r["kind"] == kind]
         harmful = [r for r in rs if r["caught"] is not None]
         leads = [r["lead_s"] for r in harmful if r["caught"]]
@@ -187,6 +187,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("part", choices=("caught", "clean", "loop"))
     ap.add_argument("--cases", type=int, default=20, help="caught: cases per kind")
+    ap.add_argument("--kinds", default="all", help="caught: the kinds to run, e.g. push,kink")
     ap.add_argument("--seeds", default="1", help="clean: seeds, e.g. 1-4")
     ap.add_argument("--fields", default="all")
     ap.add_argument("--jobs", type=int, default=2)
@@ -202,7 +203,7 @@ def main() -> int:
     seeds = list(range(int(lo), int(hi or lo) + 1))
     t0 = time.perf_counter()
     if a.part == "caught":
-        work, fn = case_specs(a.cases), run_case
+        work, fn = [c for c in case_specs(a.cases) if a.kinds == "all" or c["kind"] in a.kinds.split(",")], run_case
     elif a.part == "clean":
         work, fn = [{"field": f, "seed": s, "corner": c} for f in fields for s in seeds for c in ("S1", "S2", "S3", "S4")], run_clean
     else:

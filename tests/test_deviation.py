@@ -63,6 +63,16 @@ def test_a_wheel_predicted_to_cross_the_row_ahead():
     assert band_entry(0.5, -0.1, 0.13, 0.29) == pytest.approx(2.1)  # a neighbour coming under a wheel
 
 
+def test_a_row_slanted_from_the_followed_one_is_no_row_for_the_wheels():
+    """At a curved row's start TSM's line is a chord across the curve: 21 cm right at the robot
+    and turned 9 degrees from the row followed (rows run side by side, so it is no other row).
+    A line that far right and parallel to the followed row is one the wheels will meet."""
+    slanted = run(DeviationMonitor(), lambda t: row(t, heading_deg=-3.0, rows_seen=((0.0, -3.0), (0.21, -11.9))), 1.0)
+    assert not any(ch.kind is AlertKind.WHEEL_ON_ROW for _, ch in slanted)
+    parallel = run(DeviationMonitor(), lambda t: row(t, heading_deg=-3.0, rows_seen=((0.0, -3.0), (0.21, -3.5))), 1.0)
+    assert (AlertKind.WHEEL_ON_ROW, Severity.TAKEOVER_REQUEST) in kinds(parallel)
+
+
 def test_camera_noise_on_the_row_is_no_drift():
     noise = [0.0, 0.02, -0.015, 0.025, -0.02, 0.01, -0.025, 0.02]
     changes = run(DeviationMonitor(), lambda t: row(t, rows_seen=((noise[int(round(t * 10)) % 8], 0.0),)), 10.0)

@@ -43,6 +43,7 @@ class DeviationConfig:
     plant_margin_m: float = 0.04  # a plant's half width beside a wheel
     wheel_warn_s: float = 2.0  # a wheel predicted to cross the row within this: a warning
     wheel_takeover_s: float = 0.8  # within this: a takeover request
+    rows_parallel_deg: float = 5.0  # a row seen turned more from the followed one: TSM's chord across a curve, not a row
     wheel_front_m: float = 0.17  # the front wheels ahead of the robot's centre (wheelbase 0.34)
     plant_warn_s: float = 3.0  # a crop plant off the row line in a wheel's track, reached within this: a warning
     plants: PlantMapConfig = field(default_factory=PlantMapConfig)  # which plants off the row line are crop plants
@@ -180,20 +181,23 @@ class DeviationMonitor:
         half width) lies between ``wheel_inner_m`` and ``wheel_outer_m`` either side. The row is
         reached where y(x) enters the band (x / speed away), or, for the row the robot straddles,
         where its drift across (a slope's sideslip) takes it: the plants in view sliding across, or
-        where none are matched from frame to frame, the row's own drift."""
+        where none are matched from frame to frame, the row's own drift. Rows rule each other out:
+        one turned from the followed row by more than ``rows_parallel_deg`` is TSM's line slanted
+        across a curve or a row's start (rows run side by side), not a row the wheels meet."""
         c = self.config
         if not s.rows_seen:
             self._drift.clear()
             return []
         lo, hi = c.wheel_inner_m - c.plant_margin_m, c.wheel_outer_m + c.plant_margin_m
-        near = min(s.rows_seen, key=lambda r: abs(r[0]))
+        rows = [r for r in s.rows_seen if s.heading_deg is None or abs(r[1] - s.heading_deg) <= c.rows_parallel_deg]
+        near = min(rows, key=lambda r: abs(r[0]))
         if self._drift and abs(-near[0] - self._drift[-1][1]) > 0.1:
             self._drift.clear()  # another row (TSM on a neighbour for a frame): its drift starts afresh
         self._drift.append((s.t, -near[0]))
         while self._drift and s.t - self._drift[0][0] > 0.6:
             self._drift.popleft()
         best: tuple[float, float, float] | None = None  # (eta s, y where it enters the band, y now)
-        for lateral, heading in s.rows_seen:
+        for lateral, heading in rows:
             y0, slope = -lateral, -math.tan(math.radians(heading))
             x = band_entry(y0, slope, lo, hi)
             if x is not None and s.speed > 0.02 and (best is None or x / s.speed < best[0]):
