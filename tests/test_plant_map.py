@@ -165,3 +165,24 @@ def test_the_plants_sliding_across_are_a_sideslip_the_wheels_are_warned_of():
     for i in range(10):
         still.observe(0.1 * i, blobs(frame([], 0.03 * i)), Pose2D(0.03 * i, 0.0, 0.0))
     assert abs(still.sideways(0.9)) < 0.02
+
+
+def test_plants_placed_before_the_operator_drove_are_forgotten():
+    """A sideslip that odometry never counted moved the robot off its row; the operator drove it
+    back: what was placed in the odometry frame before is no longer where odometry puts it."""
+    from navigator.behaviour.plant_map import _Plant
+    from navigator.core.messages import Release, Start, Takeover, Teleop
+    from navigator.runtime.session import sim_session
+
+    s = sim_session("paper-sugar-beet", 0, "S1", camera=(160, 120))
+    nav = s.navigator
+    nav.submit(Start())
+    nav.run_lockstep(3.0)
+    nav.watch.plants.plants.append(_Plant(5.0, 0.2, 5))
+    nav.submit(Takeover(source="ann"))
+    nav.submit(Teleop(v=0.1, w=0.0, source="ann"))
+    nav.run_lockstep(0.5)
+    assert nav.watch.plants.plants  # kept while the operator drives (the watch is not stepped)
+    nav.submit(Release(source="ann"))
+    nav.run_lockstep(0.3)
+    assert all(p.x != 5.0 for p in nav.watch.plants.plants)

@@ -242,7 +242,8 @@ def test_a_lost_row_holds_the_run_and_asks_the_operator():
     (alert,) = s.alerts
     assert alert.kind.value == "row_lost" and alert.severity is Severity.TAKEOVER_REQUEST and alert.row == 1
     assert nav.submit(Takeover(source="anna")).accepted and steps(nav, bot, 1).alerts == []  # acted on
-    assert nav.watch.board.records[0].resolution == "taken_over"
+    (lost,) = [r for r in nav.watch.board.records if r.alert.kind.value == "row_lost"]
+    assert lost.resolution == "taken_over", [(r.alert.kind.value, r.alert.cause) for r in nav.watch.board.records]
     assert nav.submit(Release(source="anna")).accepted
     s = steps(nav, bot, 30)
     assert s.mode is Mode.AUTO and s.behaviour == "row_following" and s.cmd.v > 0  # the run went on

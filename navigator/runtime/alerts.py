@@ -176,6 +176,12 @@ class DeviationWatch:
         self.plants.reset()
         self.motion.reset()
 
+    def forget_ground(self) -> None:
+        """The operator drove the robot: what was placed in the odometry frame before may not be
+        where odometry now puts it (a sideslip it never counted moved the robot off its row)."""
+        self.plants.reset()
+        self.motion.reset()
+
     def _plants(self, now: float, automation, sight, pose, signals: DeviationSignals) -> DeviationSignals:
         """The plants in view: how fast they pass the camera (whenever a frame comes), and, while
         the robot follows its row past its first metres (where the row line is known), the crop

@@ -250,6 +250,8 @@ class Navigator:
         sensor is bad, paused once that lasts; its end (done, failed) ends the run."""
         assert self.automation is not None
         if self.modes.resume_pending:
+            if self.modes.moved_by_hand:
+                self.watch.forget_ground()
             for e in self.automation.on_resume(pose, moved=self.modes.moved_by_hand):
                 self.note(e)
             self.modes.resume_pending = False
