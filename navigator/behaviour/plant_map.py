@@ -11,10 +11,10 @@ ground as the plants on the followed row line, measured in the same frames: the 
 the crop's growth, and small weeds between the rows do not pass it. Where the followed line
 is not known this frame, nothing is added.
 
-The same blobs on the row line measure how fast the ground passes under the camera
-(``GroundMotion``): plants move towards the robot by what it really drove, whatever the wheels
-count, so a wheel slip that the IMU cannot see (driving straight) shows as the ground passing
-slower than odometry says. Pure NumPy/OpenCV; no simulator truth.
+The same blobs (all of them whole in the image, row line or not) measure how the ground moves
+under the camera (``GroundMotion``): plants move towards the robot by what it really drove,
+whatever the wheels count, so a wheel slip that the IMU cannot see (driving straight) shows as
+the ground passing slower than odometry says, and a sideslip as the plants sliding across. Pure NumPy/OpenCV; no simulator truth.
 """
 
 from __future__ import annotations
