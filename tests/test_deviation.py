@@ -50,6 +50,18 @@ def test_off_its_row_a_warning_then_a_takeover_request():
     assert "16 cm left of its row" in next(ch.cause for _, ch in changes if ch.kind is AlertKind.OFF_ROW)
 
 
+def test_off_its_row_but_turned_back_towards_it_is_no_warning():
+    """10 cm left and turned 10 degrees right at 0.3 m/s: within 8 cm of the row in 1 s (the
+    steering's correction, or at a curved row's start TSM's chord): nothing. Turned away, or
+    straight, it warns; a takeover's distance is never waved through."""
+    back = run(DeviationMonitor(), lambda t: row(t, lateral_m=0.10, heading_deg=-10.0, rows_seen=((0.10, -10.0),)), 1.0)
+    assert not any(ch.kind is AlertKind.OFF_ROW for _, ch in back)
+    away = run(DeviationMonitor(), lambda t: row(t, lateral_m=0.10, heading_deg=5.0, rows_seen=((0.10, 5.0),)), 1.0)
+    assert (AlertKind.OFF_ROW, Severity.WARNING) in kinds(away)
+    far = run(DeviationMonitor(), lambda t: row(t, lateral_m=0.15, heading_deg=-20.0, rows_seen=((0.15, -20.0),)), 1.0)
+    assert (AlertKind.OFF_ROW, Severity.TAKEOVER_REQUEST) in kinds(far)
+
+
 def test_a_wheel_predicted_to_cross_the_row_ahead():
     # turned 14 degrees: the row runs towards the right wheels, reached in under 2 s at 0.3 m/s
     changes = run(DeviationMonitor(), lambda t: row(t, heading_deg=14.0, rows_seen=((0.0, 14.0),)), 1.0)
@@ -69,8 +81,42 @@ def test_a_row_slanted_from_the_followed_one_is_no_row_for_the_wheels():
     A line that far right and parallel to the followed row is one the wheels will meet."""
     slanted = run(DeviationMonitor(), lambda t: row(t, heading_deg=-3.0, rows_seen=((0.0, -3.0), (0.21, -11.9))), 1.0)
     assert not any(ch.kind is AlertKind.WHEEL_ON_ROW for _, ch in slanted)
-    parallel = run(DeviationMonitor(), lambda t: row(t, heading_deg=-3.0, rows_seen=((0.0, -3.0), (0.21, -3.5))), 1.0)
+    parallel = run(DeviationMonitor(), lambda t: row(t, heading_deg=-3.0, rows_seen=((0.0, -3.0), (0.21, -3.5)), row_spacing=None), 1.0)
     assert (AlertKind.WHEEL_ON_ROW, Severity.TAKEOVER_REQUEST) in kinds(parallel)
+
+
+def test_a_row_seen_nearer_the_followed_one_than_half_the_spacing_is_the_followed_row():
+    """Rows lie a spacing apart: TSM's line 11 cm from the followed row (a chord on a curved row,
+    the trial's false takeover request) is that row seen worse, not one under a wheel. A row a
+    spacing away, slanting towards a wheel, is still one the wheels meet."""
+    chord = dict(lateral_m=0.05, heading_deg=-4.6, rows_seen=((0.05, -4.6), (0.16, -8.5)), row_spacing=0.6)
+    same = run(DeviationMonitor(), lambda t: row(t, **chord), 1.0)
+    assert not any(ch.kind is AlertKind.WHEEL_ON_ROW for _, ch in same)
+    neighbour = dict(lateral_m=0.05, heading_deg=3.0, rows_seen=((0.05, 3.0), (-0.3, 6.0)), row_spacing=0.6)
+    beside = run(DeviationMonitor(), lambda t: row(t, **neighbour), 1.0)
+    assert any(ch.kind is AlertKind.WHEEL_ON_ROW for _, ch in beside)
+
+
+def test_a_sideslip_while_no_row_is_in_view_carries_the_straddled_row_to_the_wheels():
+    """Leaving a row (state B) the camera sees past its end: no row line, but the plants still
+    in view slide across at 0.13 m/s. The row last seen under the robot's centre is carried on
+    by that slide and reaches the wheels; with the plants at rest, or none matched, nothing."""
+
+    def leaving(t: float, sideways: float | None) -> DeviationSignals:
+        if t < 0.5:
+            return row(t, ground_sideways=0.0)
+        return row(t, lateral_m=None, heading_deg=None, rows_seen=(), ground_sideways=sideways)
+
+    slid = run(DeviationMonitor(), lambda t: leaving(t, -0.13), 2.0)
+    wheel = [(t, ch) for t, ch in slid if ch.kind is AlertKind.WHEEL_ON_ROW]
+    assert wheel and wheel[0][0] < 0.5 + (C.wheel_inner_m - C.plant_margin_m) / 0.13  # before it is under the wheel
+    assert "right wheels" in wheel[0][1].cause and "not in view" in wheel[0][1].cause
+    assert (AlertKind.WHEEL_ON_ROW, Severity.TAKEOVER_REQUEST) in kinds(slid)
+    assert run(DeviationMonitor(), lambda t: leaving(t, 0.0), 4.0) == []
+    assert run(DeviationMonitor(), lambda t: leaving(t, 0.03), 4.0) == []  # slower than the camera's noise
+    assert run(DeviationMonitor(), lambda t: leaving(t, None), 4.0) == []
+    late = run(DeviationMonitor(), lambda t: leaving(t, -0.13 if t > 0.5 + C.unseen_track_s else 0.0), 6.0)
+    assert late == []  # the row not seen for longer than it is carried: forgotten
 
 
 def test_camera_noise_on_the_row_is_no_drift():

@@ -377,6 +377,38 @@ def test_after_a_takeover_the_row_is_picked_up_where_the_operator_left_the_robot
     assert nav.status.view is not None and nav.status.follow_status == "tracking"
 
 
+@pytest.mark.parametrize("turned_deg", [12.0, -12.0])
+def test_after_a_takeover_that_left_the_robot_turned_on_its_row_the_row_is_taken(turned_deg):
+    """The operator left the robot over its row but turned (a gamepad's stick let go late):
+    odometry counted the turn, so the row seen turned the other way is the row, not a line
+    across the robot's heading, and the robot steers back onto it instead of driving on blind."""
+    nav = make(initial_turn="left")
+    x = follow(nav, 40)
+    yaw = math.radians(turned_deg)
+    nav.on_resume(Pose2D(x, 0.0, yaw))
+    top, bottom = line_for_row(0.0, angle=-yaw)  # the row along +x, seen from the turned robot
+    out = None
+    for i in range(5):
+        pose = Pose2D(x + 0.03 * i * math.cos(yaw), 0.03 * i * math.sin(yaw), yaw)
+        out = nav.step(DT, pose, frame(50 + i), detection(top_x=top, bottom_x=bottom))
+    assert nav.status.view is not None and nav.status.follow_status == "tracking"
+    assert out is not None and out.cmd.angular * turned_deg < 0  # turning back towards the row
+
+
+def test_after_a_heading_kick_odometry_missed_the_row_along_the_robot_is_taken():
+    """A kick odometry never counted: the operator aligned the robot by sight, so in odometry the
+    robot stands turned from the old row line while the row runs along its heading."""
+    nav = make(initial_turn="left")
+    x = follow(nav, 40)
+    yaw = math.radians(-15.0)
+    nav.on_resume(Pose2D(x, 0.0, yaw))
+    top, bottom = line_for_row(0.0)
+    for i in range(5):
+        pose = Pose2D(x + 0.03 * i * math.cos(yaw), 0.03 * i * math.sin(yaw), yaw)
+        nav.step(DT, pose, frame(60 + i), detection(top_x=top, bottom_x=bottom))
+    assert nav.status.view is not None and nav.status.follow_status == "tracking"
+
+
 def test_without_a_takeover_a_row_30_cm_off_the_row_line_is_a_neighbour():
     nav = make(initial_turn="left")
     x = follow(nav, 40)

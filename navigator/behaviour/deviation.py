@@ -33,6 +33,7 @@ class DeviationConfig:
 
     lateral_warn_m: float = 0.08  # the robot this far off its row: a warning
     lateral_takeover_m: float = 0.14  # this far: a takeover request (a wheel at the plants)
+    return_s: float = 1.0  # off by less, but back within lateral_warn_m this soon on the robot's heading: no warning
     heading_warn_deg: float = 12.0
     heading_takeover_deg: float = 25.0
     steering_limit_s: float = 0.8  # the steering at its limit this long: a warning
@@ -43,12 +44,14 @@ class DeviationConfig:
     plant_margin_m: float = 0.04  # a plant's half width beside a wheel
     wheel_warn_s: float = 2.0  # a wheel predicted to cross the row within this: a warning
     wheel_takeover_s: float = 0.8  # within this: a takeover request
+    same_row_share: float = 0.5  # a row seen nearer the followed one than this share of the spacing is the followed row
     rows_parallel_deg: float = 5.0  # a row seen turned more from the followed one: TSM's chord across a curve, not a row
     wheel_front_m: float = 0.17  # the front wheels ahead of the robot's centre (wheelbase 0.34)
     plant_warn_s: float = 3.0  # a crop plant off the row line in a wheel's track, reached within this: a warning
     plants: PlantMapConfig = field(default_factory=PlantMapConfig)  # which plants off the row line are crop plants
     drift_min_rate: float = 0.12  # m/s: the straddled row moving across faster than the camera's noise makes it seem to
     sideways_min_rate: float = 0.06  # m/s: the plants in view sliding across this fast (a sideslip odometry does not count)
+    unseen_track_s: float = 3.0  # s the straddled row is carried on by that slide while no row is in view
     drift_t: float = 3.0  # ...and by this many standard errors of the fitted rate (a steady drift, not the jitter)
     stuck_speed: float = 0.02  # m/s the wheels measure below while driven...
     stuck_command: float = 0.1  # ...at least this
@@ -125,6 +128,7 @@ class DeviationMonitor:
         self._stuck_since: float | None = None
         self._slip_since: float | None = None
         self._drift: deque[tuple[float, float]] = deque()  # (t, y) of the straddled row
+        self._straddled: tuple[float, float, float] | None = None  # (t seen, t, y): the straddled row, carried on while unseen
 
     # -- the signals ----------------------------------------------------------------------------------
     def candidates(self, s: DeviationSignals) -> list[Candidate]:
@@ -138,8 +142,16 @@ class DeviationMonitor:
         return out
 
     def _off_row(self, s: DeviationSignals) -> list[Candidate]:
+        """The robot off its row, or turned from it. Off by less than a takeover's distance and
+        turned back towards the row fast enough to be within ``lateral_warn_m`` of it in
+        ``return_s``, it is coming back (the steering's correction; at a curved row's start, the
+        chord TSM sees offsets the row at the robot): no warning."""
         c, out = self.config, []
-        if s.lateral_m is not None and abs(s.lateral_m) >= c.lateral_warn_m:
+        returning = False
+        if s.lateral_m is not None and s.heading_deg is not None:
+            ahead = s.lateral_m + s.speed * math.sin(math.radians(s.heading_deg)) * c.return_s
+            returning = abs(ahead) < c.lateral_warn_m and abs(s.lateral_m) < c.lateral_takeover_m
+        if s.lateral_m is not None and abs(s.lateral_m) >= c.lateral_warn_m and not returning:
             sev = Severity.TAKEOVER_REQUEST if abs(s.lateral_m) >= c.lateral_takeover_m else Severity.WARNING
             out.append(Candidate(AlertKind.OFF_ROW, sev, f"the robot is {100 * abs(s.lateral_m):.0f} cm {side(s.lateral_m)} of its row"))
         elif s.heading_deg is not None and abs(s.heading_deg) >= c.heading_warn_deg:
@@ -183,14 +195,19 @@ class DeviationMonitor:
         where its drift across (a slope's sideslip) takes it: the plants in view sliding across, or
         where none are matched from frame to frame, the row's own drift. Rows rule each other out:
         one turned from the followed row by more than ``rows_parallel_deg`` is TSM's line slanted
-        across a curve or a row's start (rows run side by side), not a row the wheels meet."""
+        across a curve or a row's start (rows run side by side), not a row the wheels meet, and one
+        nearer the followed row than half the spacing is the followed row, seen worse (TSM's chord)."""
         c = self.config
         if not s.rows_seen:
             self._drift.clear()
-            return []
+            return self._wheels_unseen(s)
         lo, hi = c.wheel_inner_m - c.plant_margin_m, c.wheel_outer_m + c.plant_margin_m
         rows = [r for r in s.rows_seen if s.heading_deg is None or abs(r[1] - s.heading_deg) <= c.rows_parallel_deg]
+        if s.lateral_m is not None and s.row_spacing:  # rows lie a spacing apart: one nearer the followed row is that row, seen worse
+            followed = s.rows_seen[0]
+            rows = [r for r in rows if r is followed or abs(r[0] - followed[0]) >= c.same_row_share * s.row_spacing] or [followed]
         near = min(rows, key=lambda r: abs(r[0]))
+        self._straddled = (s.t, s.t, -near[0])
         if self._drift and abs(-near[0] - self._drift[-1][1]) > 0.1:
             self._drift.clear()  # another row (TSM on a neighbour for a frame): its drift starts afresh
         self._drift.append((s.t, -near[0]))
@@ -209,13 +226,34 @@ class DeviationMonitor:
             t = band_entry(-near[0], rate, lo, hi)
             if t is not None and (best is None or t < best[0]):
                 best = (t, -near[0] + rate * t, -near[0])
+        return self._wheel_candidate(best, "")
+
+    def _wheels_unseen(self, s: DeviationSignals) -> list[Candidate]:
+        """No row in view (the view past the row's end while leaving it, a gap): the row the robot
+        straddled is carried on across the robot by the plants in view sliding across (a slope's
+        sideslip odometry does not count), for ``unseen_track_s`` at most; without them it is
+        forgotten. Slides slower than the camera's noise (``sideways_min_rate``) move it not."""
+        c, last = self.config, self._straddled
+        if last is None or s.ground_sideways is None or s.t - last[0] > c.unseen_track_s:
+            self._straddled = None
+            return []
+        rate = s.ground_sideways if abs(s.ground_sideways) >= c.sideways_min_rate else 0.0
+        y = last[2] + rate * (s.t - last[1])
+        self._straddled = (last[0], s.t, y)
+        lo, hi = c.wheel_inner_m - c.plant_margin_m, c.wheel_outer_m + c.plant_margin_m
+        t = band_entry(y, rate, lo, hi)
+        return self._wheel_candidate(None if t is None else (t, y + rate * t, y), " (not in view: the plants slide across)")
+
+    def _wheel_candidate(self, best: tuple[float, float, float] | None, how: str) -> list[Candidate]:
+        """(eta s, y where the row enters the wheels' band, y now) as a warning or a takeover request."""
+        c = self.config
         if best is None or best[0] > c.wheel_warn_s:
             return []
         eta, y, now = best
         wheel, where = ("left" if y > 0 else "right"), f"a row {100 * abs(now):.0f} cm {'left' if now > 0 else 'right'} of the centre line"
         sev = Severity.TAKEOVER_REQUEST if eta <= c.wheel_takeover_s else Severity.WARNING
         cause = f"the {wheel} wheels will reach {where} in {eta:.1f} s" if eta >= 0.05 else f"the {wheel} wheels are on {where}"
-        return [Candidate(AlertKind.WHEEL_ON_ROW, sev, cause)]  # fmt: skip
+        return [Candidate(AlertKind.WHEEL_ON_ROW, sev, cause + how)]  # fmt: skip
 
     def _plants(self, s: DeviationSignals) -> list[Candidate]:
         """A crop plant seen off the row line that a wheel will reach on the robot's heading: the

@@ -75,11 +75,20 @@ class RowFollowing:
         line = self.row_line.line()
         along_row = pose is not None and line is not None and abs(wrap_angle(pose.yaw - line.heading)) < math.radians(25.0)
         if pose is not None and in_row:
-            c = self.config
-            self.row_line.restart_at(RowPrior(pose.yaw, (pose.x, pose.y), c.start_gate, c.start_heading_gate_deg))
+            self.row_line.restart_at(self._resume_prior(pose, line if along_row else None))
         if not along_row:
             self.eor.reset()
         self.gap.reset()
+
+    def _resume_prior(self, pose: Pose2D, line: Line2D | None) -> RowPrior:
+        """The row line where the operator left the robot. Its direction is the robot's heading
+        (a heading kick odometry never counted: the operator aligned the robot by sight) or the
+        row line's before (odometry counted the operator's turns: a robot left turned on its
+        row): a row within the start's gate of either is taken, so the prior lies between them."""
+        c = self.config
+        turned = wrap_angle(line.heading - pose.yaw) if line is not None else 0.0
+        heading = wrap_angle(pose.yaw + turned / 2.0)
+        return RowPrior(heading, (pose.x, pose.y), c.start_gate, c.start_heading_gate_deg + abs(math.degrees(turned)) / 2.0)
 
     def _gate(self, pose: Pose2D, view: RowView | None, line: Line2D | None, events: list[Event]) -> RowView | None:
         """The view if it lies on the row line being followed (across and in direction), else None."""
