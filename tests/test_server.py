@@ -9,6 +9,7 @@ import os
 import signal
 import time
 
+import httpx
 import pytest
 
 from harness.serve import Server, wait_for
@@ -184,6 +185,56 @@ def test_camera_stream_sends_jpeg_frames(srv):
             if buf.count(b"--rownavframe") >= 3:
                 break
     assert buf.startswith(b"--rownavframe") and b"\xff\xd8" in buf  # JPEG start of image
+
+
+def test_a_pulled_camera_frame_comes_at_the_quality_and_width_asked_and_newer_than_the_last(srv):
+    import cv2
+    import numpy as np
+
+    wait_for(lambda: srv.client.get("/stream/camera.jpg").status_code == 200, timeout=20)
+    whole = srv.client.get("/stream/camera.jpg")
+    r = srv.client.get("/stream/camera.jpg", params={"q": 30, "w": 160, "after": -1})
+    assert r.status_code == 200 and r.headers["content-type"] == "image/jpeg"
+    img = cv2.imdecode(np.frombuffer(r.content, np.uint8), cv2.IMREAD_COLOR)
+    assert img.shape[1] == 160 and len(r.content) < len(whole.content)
+    seq = int(r.headers["X-Frame-Seq"])
+    nxt = srv.client.get("/stream/camera.jpg", params={"after": seq, "viewer": "t1"})
+    assert int(nxt.headers["X-Frame-Seq"]) > seq  # waited for a newer frame
+
+    async def two_pulls() -> list[int]:  # one page's two pulls in flight get two frames, not one twice
+        async with httpx.AsyncClient(base_url=srv.url, timeout=10) as c:
+            got = await asyncio.gather(*(c.get("/stream/camera.jpg", params={"after": seq, "viewer": "t2"}) for _ in range(2)))
+        return [int(g.headers["X-Frame-Seq"]) for g in got]
+
+    a, b = asyncio.run(two_pulls())
+    assert a != b
+    for bad in ({"q": 5}, {"w": "wide"}, {"viewer": "no spaces"}):
+        r = srv.client.get("/stream/camera.jpg", params=bad)
+        assert r.status_code == 422 and "Traceback" not in r.text
+
+
+def test_the_state_socket_sends_what_changed_after_a_whole_state(srv):
+    import websockets
+
+    async def take() -> list[dict]:
+        async with websockets.connect(srv.url.replace("http", "ws") + "/ws/state?ack=1&delta=1") as ws:
+            out = []
+            for _ in range(4):
+                msg = json.loads(await ws.recv())
+                out.append(msg)
+                seq = msg["seq"] if "seq" in msg else msg["delta"]["seq"]
+                await ws.send(json.dumps({"ack": seq}))
+            return out
+
+    first, *later = asyncio.run(take())
+    assert "delta" not in first and "mode" in first and "perception" in first
+    for msg in later:
+        assert set(msg) == {"delta", "gone"} and {"seq", "server_time"} <= set(msg["delta"])
+        assert len(msg["delta"]) < len(first)  # what did not change is not sent again
+    merged = dict(first)
+    for msg in later:
+        merged.update(msg["delta"])
+    assert set(merged) == set(first)
 
 
 def test_killed_navigator_is_a_fault_within_a_second_and_start_begins_afresh(srv):

@@ -1,9 +1,10 @@
-// rownav operator dashboard: live state over a WebSocket, the camera as MJPEG, controls over
-// the token-protected API. Plain ES module, no build step.
+// rownav operator dashboard: live state over a WebSocket, the camera pulled frame by frame
+// (web/link.js), controls over the token-protected API. Plain ES module, no build step.
 import { drawTramlines } from "/web/fieldmap.js";
 import { initAlerts, shownLog, sound, update as showAlerts } from "/web/alerts.js";
 import { initGamepad, pad as gamepad } from "/web/gamepad.js";
 import { initJob, openForm, resumeFromUrl, resumeJob, update as showProgress } from "/web/job.js";
+import { initLink, link, mergeState, resetState, stateUrl } from "/web/link.js";
 
 const $ = (id) => document.getElementById(id);
 const state = { last: null, field: null, track: [], timeline: [], plots: [], config: null, teleop: null, manualMine: false };
@@ -159,14 +160,12 @@ document.addEventListener("keyup", (e) => {
 });
 window.addEventListener("blur", () => { keys.clear(); stopTeleop(); });
 
-// ---- camera --------------------------------------------------------------------------------
-$("camera").addEventListener("error", () => setTimeout(() => { $("camera").src = `/stream/camera.mjpg?t=${Date.now()}`; }, 1000));
-
 // ---- live state -----------------------------------------------------------------------------
 function connect() {
-  const ws = new WebSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws/state?ack=1`);
+  resetState();  // a new socket starts with a whole state
+  const ws = new WebSocket(stateUrl(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws/state?ack=1`));
   ws.onmessage = (m) => {  // drawn, then acked: the server sends the next state only now, so a slow page never lags
-    const s = JSON.parse(m.data); noteArrival(s); update(s);
+    const s = mergeState(JSON.parse(m.data), m.data.length); noteArrival(s); update(s);
     if (ws.readyState === WebSocket.OPEN) ws.send(JSON.stringify({ ack: s.seq }));
   };
   ws.onclose = () => { $("event").textContent = "connection lost: reconnecting…"; setTimeout(connect, 1000); };
@@ -488,5 +487,6 @@ function toggleTakeover() {
 initAlerts({ api, takeover: () => api("/api/takeover") });
 initJob({ post, toast, config: () => state.config || {} });
 initGamepad({ api, setTeleop, beginTeleop, stopTeleop, toggleTakeover });
-window.rownav = { state, update, cameraStale, sound, gamepad, shownLog };  // for the browser console and the tests
+initLink();
+window.rownav = { state, update, cameraStale, sound, gamepad, shownLog, link };  // for the browser console and the tests
 boot();

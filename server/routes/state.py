@@ -6,11 +6,12 @@ import asyncio
 import contextlib
 import time
 
-from fastapi import APIRouter, HTTPException, Request, WebSocket, WebSocketDisconnect
+from fastapi import APIRouter, HTTPException, Query, Request, WebSocket, WebSocketDisconnect
 from fastapi.responses import Response, StreamingResponse
 
 from navigator.core.messages import Behaviour, CmdMsg, Mode, NavigatorState, PerceptionMsg, PoseMsg, Sensor, TimingsMsg
 from server import deps
+from server.link import QUALITY_RANGE, CameraVariants, StateDiff, ViewerFrames
 from server.schemas import ErrorDetail, Lamps, ServerState
 from server.supervisor import Supervisor
 
@@ -143,7 +144,9 @@ async def ws_state(ws: WebSocket) -> None:
     each state (``?ack=1``, as the dashboard does) gets the next one after its ack; for others a ping follows
     each state, and until its pong is back newer states replace each other instead of piling up
     in buffers. Either way a slow client gets fewer, fresh states, never a backlog, and a client
-    that stops reading is closed. Each message carries ``server_time`` for the age the page shows."""
+    that stops reading is closed. Each message carries ``server_time`` for the age the page shows.
+    With ``?delta=1`` (the dashboard) only the first state is whole; each later one is what
+    changed since the last one sent (``server.link.StateDiff``)."""
     import socket
 
     sup, settings = ws.app.state.supervisor, ws.app.state.settings
@@ -155,6 +158,7 @@ async def ws_state(ws: WebSocket) -> None:
             with contextlib.suppress(OSError):
                 sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, SOCKET_BUFFER)
     acks = _Acks(used=ws.query_params.get("ack") in ("1", "true"))
+    diff = StateDiff() if ws.query_params.get("delta") in ("1", "true") else None
     reader = asyncio.create_task(acks.read(ws))
     seq, pong, sent_t = -1, None, 0.0
     closing = ws.app.state.closing
@@ -168,6 +172,8 @@ async def ws_state(ws: WebSocket) -> None:
                     return
                 continue  # the last state is not taken yet: this one is dropped, the newest goes next
             msg = state_json(sup, settings)
+            if diff is not None:
+                msg = diff.message(msg)
             acks.event.clear()
             await asyncio.wait_for(ws.send_json(msg), SEND_TIMEOUT_S)
             sent_t = time.monotonic()
@@ -223,16 +229,58 @@ async def camera_stream(request: Request, sup: deps.SupervisorDep) -> StreamingR
     return StreamingResponse(frames(), media_type=f"multipart/x-mixed-replace; boundary={BOUNDARY}")
 
 
+class _CameraLink:
+    """The frames' variants and which frame each pulling viewer had, one per app."""
+
+    def __init__(self) -> None:
+        self.variants, self.viewers = CameraVariants(), ViewerFrames()
+
+    @staticmethod
+    def of(app) -> _CameraLink:
+        link = getattr(app.state, "camera_link", None)
+        if link is None:
+            link = app.state.camera_link = _CameraLink()
+        return link
+
+
+PULL_WAIT_S = 1.0  # a pull for a newer frame waits this long at most (then the newest, if older)
+
+
 @router.get(
     "/stream/camera.jpg",
     response_class=Response,
     responses={
-        200: {"content": {"image/jpeg": {}}, "description": "the newest annotated frame"},
+        200: {"content": {"image/jpeg": {}}, "description": "the newest annotated frame (``X-Frame-Seq``: its number)"},
         503: {"model": ErrorDetail, "description": "no frame yet"},
     },
 )
-async def camera_jpg(sup: deps.SupervisorDep) -> Response:
-    """The newest annotated camera frame (mask, row line, EOR line, re-entry point)."""
-    if sup.snap.jpeg is None:
+async def camera_jpg(
+    request: Request,
+    sup: deps.SupervisorDep,
+    q: int | None = Query(None, ge=QUALITY_RANGE[0], le=QUALITY_RANGE[1], description="JPEG quality (default: as the navigator sent it)"),
+    w: int | None = Query(None, ge=80, le=4096, description="width in px (default: the navigator's)"),
+    after: int = Query(-1, ge=-1, description="wait (up to 1 s) for a frame newer than this one"),
+    viewer: str | None = Query(None, max_length=64, pattern=r"^[A-Za-z0-9_-]+$", description="a page's id: its pulls get different frames"),
+) -> Response:
+    """The newest annotated camera frame (mask, row line, EOR line, re-entry point). The
+    dashboard pulls frames one after the other with ``after``, ``viewer``, and the quality and
+    width that fit what its link drains: a slow link gets smaller frames, never a queue."""
+    link = _CameraLink.of(request.app)
+    t0 = time.monotonic()
+
+    def waiting() -> bool:  # asked again each time: the page's other pull may have taken the frame this one waited for
+        newer = link.viewers.after(viewer, after)
+        return newer >= 0 and sup.snap.frame_seq <= newer
+
+    while waiting() and time.monotonic() - t0 < PULL_WAIT_S:
+        if await request.is_disconnected():
+            return Response(status_code=204)
+        await asyncio.sleep(0.02)
+    snap = sup.snap
+    if snap.jpeg is None:
         raise HTTPException(status_code=503, detail="no frame yet")
-    return Response(sup.snap.jpeg, media_type="image/jpeg", headers={"Cache-Control": "no-store"})
+    body = link.variants.get(snap.frame_seq, snap.jpeg, q, w)
+    link.viewers.gave(viewer, snap.frame_seq)
+    waited = f"{1000 * (time.monotonic() - t0):.0f}"  # the page takes it off the frame's time on the wire
+    headers = {"Cache-Control": "no-store", "X-Frame-Seq": str(snap.frame_seq), "X-Wait-Ms": waited}
+    return Response(body, media_type="image/jpeg", headers=headers)
