@@ -2,6 +2,7 @@
 """Accuracy and speed of the perception stack on real CRDLD frames the model never saw.
 
     python scripts/bench_perception.py [--split test] [--weights PATH] [--json OUT] [--no-tramlines]
+                                       [--compare OLD.onnx]
 
 Accuracy: the detected central row against the labelled one (navigator.evaluate.labels),
 at 512 px width: within 5 deg and 25 px at the bottom edge (also reported: both ends
@@ -9,7 +10,9 @@ within 25 px). Turning direction: the label's own O_F is the reference. Speed: e
 per 512x512 frame (segmentation + scans, decoded image in memory), and TSM alone on
 512x512 label masks. Tramlines: each frame again with a bare strip of one or two spacings let in
 beside its central row and the rows beyond kept (``paste_tramline``, seeded by the frame's
-index); O_F must say ``none`` on every one (a field edge there is a false one).
+index); O_F must say ``none`` on every one (a field edge there is a false one). ``--compare``:
+the speed of ``--weights`` and of OLD side by side in this run (alternating frame by frame, at 1
+and at 2 threads), so that load on the machine weighs on both alike.
 """
 
 from __future__ import annotations
@@ -53,6 +56,7 @@ def main() -> int:
     ap.add_argument("--json", default=None)
     ap.add_argument("--limit", type=int, default=None)
     ap.add_argument("--no-tramlines", action="store_true", help="skip the tramline frames built from the split")
+    ap.add_argument("--compare", default=None, help="another ONNX model: both timed side by side at 1 and 2 threads")
     args = ap.parse_args()
     root = Path(args.data) if args.data else shared_dataset()
     if root is None:
@@ -124,7 +128,27 @@ def main() -> int:
             "tramline_false_edges": sum(r["tramline_turn"] != "none" for r in built),
             "tramline_false_edge_frames": [r["image"] for r in built if r["tramline_turn"] != "none"],
         }
+    if args.compare:
+        report["compare"] = compare_speed(args.weights, args.compare, images[:60])
     return emit_report(report, args.json)
+
+
+def compare_speed(weights: str | None, old: str, images: list[Path]) -> dict:
+    """Median ms per 512x512 frame end to end of each model, frame by frame in turn."""
+    frames = [cv2.resize(read_image(p), (512, 512)) for p in images]
+    out = {}
+    for threads in (1, 2):
+        dets = {"new": Detector(weights=weights, threads=threads), "old": Detector(weights=old, threads=threads)}
+        lat: dict[str, list[float]] = {"new": [], "old": []}
+        for _ in range(2):
+            for rgb in frames:
+                for name, d in dets.items():
+                    t0 = time.perf_counter()
+                    d(rgb)
+                    lat[name].append((time.perf_counter() - t0) * 1000)
+        new_ms, old_ms = float(np.median(lat["new"])), float(np.median(lat["old"]))
+        out[f"threads_{threads}"] = {"new_ms": round(new_ms, 2), "old_ms": round(old_ms, 2), "speedup": round(old_ms / new_ms, 2)}
+    return out
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ import numpy as np
 
 QUALITY_RANGE = (10, 95)  # JPEG quality a viewer may ask for
 MIN_WIDTH = 80  # px: narrower is no picture
+MAX_VARIANTS = 12  # variants made of one frame at most (the dashboard's levels are 8)
 
 
 @dataclass
@@ -32,6 +33,8 @@ class CameraVariants:
         q = int(np.clip(quality if quality is not None else 75, *QUALITY_RANGE))
         key = (q, int(width or 0))
         if key not in self.made:
+            if len(self.made) >= MAX_VARIANTS:  # viewers asking for ever other sizes: no more encoding this frame
+                return jpeg
             self.made[key] = self._encode(q, width)
         return self.made[key]
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from server.link import CameraVariants, StateDiff, ViewerFrames
+from server.link import MAX_VARIANTS, CameraVariants, StateDiff, ViewerFrames
 
 
 def _jpeg(w: int = 640, h: int = 480, quality: int = 90) -> bytes:
@@ -25,6 +25,9 @@ def test_a_variant_is_made_once_per_frame_and_is_never_larger_than_the_frame():
     nxt = _jpeg(quality=80)
     assert v.get(2, nxt, 40, 160) is not small  # a new frame: new variants
     assert CameraVariants().get(3, b"not a jpeg", 40, 160) == b"not a jpeg"
+    many = CameraVariants()
+    made = [many.get(4, nxt, 30, 100 + 4 * i) for i in range(MAX_VARIANTS + 3)]
+    assert len(many.made) == MAX_VARIANTS and made[-1] is nxt  # no encoding without end for one frame
 
 
 def test_one_pages_pulls_get_different_frames_and_old_viewers_are_forgotten():
