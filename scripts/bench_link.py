@@ -84,6 +84,7 @@ def measure(p, srv: Server, url: str, throttled: bool, seconds: float) -> dict:
     n0 = page.evaluate("window.rownav.link.states")
     page.wait_for_timeout(1000 * seconds)
     b, f1 = wire.snapshot(), page.evaluate("window.rownav.link.frames")
+    source_fps = srv.state()["fps"]  # the navigator's own frame rate meanwhile
     n1 = page.evaluate("window.rownav.link.states")
     # the frames shown: pulled ones are counted by the page (an MJPEG stream's parts are not)
     frames = (f1 - f0) / seconds
@@ -109,6 +110,7 @@ def measure(p, srv: Server, url: str, throttled: bool, seconds: float) -> dict:
         "camera_fps_shown": round(frames, 2) if f1 > f0 else None,
         "camera_frame_bytes": round(d["camera"] / frames) if f1 > f0 else None,
         "command_ms_median": round(statistics.median(rtts), 1),
+        "navigator_fps": source_fps,
         "level": None if url.endswith("?link=full") else link.get("level"),
     }
 

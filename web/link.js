@@ -16,7 +16,7 @@ const viewer = `v${Math.random().toString(36).slice(2, 10)}`;
 
 export const link = {
   low: localStorage.getItem("rownav-low-data") === "1",
-  level: 0, frames: 0, bytes: 0, stateBytes: 0, states: 0, fps: 0, kBps: 0, transitMs: null, seq: -1,
+  level: 0, frames: 0, dropped: 0, bytes: 0, stateBytes: 0, states: 0, fps: 0, kBps: 0, transitMs: null, seq: -1,
   shown: [],  // page times (ms) of the last frames drawn
   pin: null,  // a level held whatever the link drains (the console, the tests)
 };
@@ -72,7 +72,7 @@ async function pullOne() {
   const seq = Number(r.headers.get("X-Frame-Seq") || -1);
   const blob = await r.blob();
   const now = performance.now();
-  if (seq <= link.seq) return;  // the other request in flight brought a newer one
+  if (seq <= link.seq) { link.dropped += 1; return; }  // the other request in flight brought a newer one
   link.seq = seq; link.frames += 1; link.bytes += blob.size;
   recent.push([now, blob.size, Math.max(0, now - t0 - waited)]);
   link.shown.push(now); while (link.shown.length && now - link.shown[0] > 2000) link.shown.shift();
