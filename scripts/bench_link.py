@@ -24,19 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from harness.serve import Server, wait_for  # noqa: E402
 from navigator.evaluate.report import emit_report, new_report  # noqa: E402
-from tests.helpers.browser import chromium  # noqa: E402
-
-LINK = {"offline": False, "latency": 150, "downloadThroughput": 1_000_000 / 8, "uploadThroughput": 1_000_000 / 8}
-POSTS = """
-window.__posts = [];
-const plain = window.fetch.bind(window);
-window.fetch = async (url, opts) => {
-  const t0 = performance.now();
-  const r = await plain(url, opts);
-  if (opts && opts.method === "POST") window.__posts.push({ url: String(url), ms: performance.now() - t0 });
-  return r;
-};
-"""
+from tests.helpers.browser import FIELD_LINK, POST_TIMER, chromium  # noqa: E402
 
 
 class Wire:
@@ -68,12 +56,12 @@ class Wire:
 def measure(p, srv: Server, url: str, throttled: bool, seconds: float) -> dict:
     browser = p.chromium.launch(executable_path=chromium(), args=["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"])
     ctx = browser.new_context(viewport={"width": 1400, "height": 1000}, bypass_csp=True)
-    ctx.add_init_script(POSTS)
+    ctx.add_init_script(POST_TIMER)
     page = ctx.new_page()
     cdp = ctx.new_cdp_session(page)
     cdp.send("Network.enable")
     if throttled:
-        cdp.send("Network.emulateNetworkConditions", LINK)
+        cdp.send("Network.emulateNetworkConditions", FIELD_LINK)
     wire = Wire(cdp)
     page.goto(url)
     page.wait_for_function("window.rownav && window.rownav.state.last && window.rownav.state.last.cmd", timeout=60000)
@@ -147,7 +135,7 @@ def main() -> int:
                         print(key, rows[key], flush=True)
         finally:
             srv.close()
-    report = new_report(benchmark="link", throttle=LINK, seconds=a.seconds, field=a.field, rows=rows)
+    report = new_report(benchmark="link", throttle=FIELD_LINK, seconds=a.seconds, field=a.field, rows=rows)
     emit_report(report, a.json)
     return 0
 

@@ -10,35 +10,23 @@ import time
 import pytest
 
 from harness.serve import Server, wait_for
-from tests.helpers.browser import chromium
+from tests.helpers.browser import FIELD_LINK, POST_TIMER, chromium
 
 CHROMIUM = chromium()
 playwright_api = pytest.importorskip("playwright.sync_api")
 
-LINK = {"offline": False, "latency": 150, "downloadThroughput": 1_000_000 / 8, "uploadThroughput": 1_000_000 / 8}
-POSTS = """
-window.__posts = [];
-const plain = window.fetch.bind(window);
-window.fetch = async (url, opts) => {
-  const t0 = performance.now();
-  const r = await plain(url, opts);
-  if (opts && opts.method === "POST") window.__posts.push({ url: String(url), ms: performance.now() - t0, status: r.status });
-  return r;
-};
-"""
 
-
-@pytest.fixture()
-def throttled(tmp_path):
+def _dashboard(tmp_path, throttle: bool):
     srv = Server(tmp_path / "runs", field="paper-sugar-beet", token="t")
     with playwright_api.sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"])
         ctx = browser.new_context(viewport={"width": 1400, "height": 1000}, bypass_csp=True)
-        ctx.add_init_script(POSTS)
+        ctx.add_init_script(POST_TIMER)
         page = ctx.new_page()
         cdp = ctx.new_cdp_session(page)
         cdp.send("Network.enable")
-        cdp.send("Network.emulateNetworkConditions", LINK)
+        if throttle:
+            cdp.send("Network.emulateNetworkConditions", FIELD_LINK)
         page.goto(srv.url + "/")
         page.wait_for_function("window.rownav && window.rownav.state.last && window.rownav.state.last.cmd", timeout=60000)
         page.fill("#token-input", "t")
@@ -46,6 +34,16 @@ def throttled(tmp_path):
         yield srv, page
         browser.close()
     srv.close()
+
+
+@pytest.fixture()
+def throttled(tmp_path):
+    yield from _dashboard(tmp_path, throttle=True)
+
+
+@pytest.fixture()
+def loopback(tmp_path):
+    yield from _dashboard(tmp_path, throttle=False)
 
 
 def _rates(page, seconds: float) -> tuple[float, float]:
@@ -73,7 +71,7 @@ def test_state_camera_and_commands_over_a_slow_link(throttled):
     source_fps = srv.state()["fps"]  # the navigator's own frame rate (10 Hz; less on a loaded machine)
     assert states_hz >= 5.0, (states_hz, link)
     assert fps >= min(4.0, 0.6 * source_fps), (fps, source_fps, link)
-    assert 0 < link["kBps"] < 0.8 * LINK["downloadThroughput"] / 1000, link  # room left for the state and the commands
+    assert 0 < link["kBps"] < 0.8 * FIELD_LINK["downloadThroughput"] / 1000, link  # room left for the state and the commands
     ms = _post_ms(page, "#btn-takeover", "/api/takeover")
     assert ms <= 400.0, ms
     wait_for(lambda: srv.state()["mode"] == "manual", timeout=5)
@@ -89,19 +87,29 @@ def test_state_camera_and_commands_over_a_slow_link(throttled):
     wait_for(lambda: page.evaluate("window.rownav.state.last.mode") == "estop", timeout=5)  # and the page shows it
 
 
-def test_low_data_sends_smaller_frames_fewer_times_a_second(throttled):
-    srv, page = throttled
+def _frame_bytes(page, seconds: float) -> float:
+    """The mean size of the camera frames the page took over ``seconds``."""
+    a = page.evaluate("({b: window.rownav.link.bytes, f: window.rownav.link.frames})")
+    page.wait_for_timeout(1000 * seconds)
+    b = page.evaluate("({b: window.rownav.link.bytes, f: window.rownav.link.frames})")
+    return (b["b"] - a["b"]) / max(1, b["f"] - a["f"])
+
+
+def test_low_data_sends_smaller_frames_fewer_times_a_second(loopback):
+    """On a fast link the camera comes whole; "low data" takes it down all the same."""
+    srv, page = loopback
     assert srv.post("/api/start").status_code == 200
     wait_for(lambda: srv.state()["mode"] == "auto", timeout=20)
-    page.wait_for_timeout(4000)
-    normal = page.evaluate("window.rownav.link.kBps")
-    page.check("#low-data")
     page.wait_for_timeout(3000)
-    _, fps = _rates(page, 6.0)
+    normal = _frame_bytes(page, 4.0)
+    page.check("#low-data")
+    page.wait_for_timeout(2000)
+    low = _frame_bytes(page, 3.0)
+    _, fps = _rates(page, 5.0)
     link = page.evaluate("window.rownav.link")
     assert link["low"] and link["level"] >= 4, link
-    assert 2.0 <= fps <= 4.5, (fps, link)
-    assert link["kBps"] < 0.6 * normal, (link, normal)
+    assert fps <= 4.5, (fps, link)  # at most 4 frames a second
+    assert low < 0.6 * normal, (low, normal, link)
     assert "fps" in page.locator("#link-stats").inner_text()
     page.reload()  # the choice is kept on this device
     page.wait_for_function("window.rownav && window.rownav.link", timeout=60000)

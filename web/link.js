@@ -35,7 +35,8 @@ export function mergeState(msg, size) {
 export function resetState() { merged = null; }
 
 // ---- the camera ---------------------------------------------------------------------------
-const recent = [];  // [page ms, bytes, transit ms] of the frames of the last seconds
+const recent = [];  // [page ms, bytes, transit ms] of the frames at this level (the adaptation's)
+const taken = [];  // [page ms, bytes] of every frame of the last 2 s (the figures shown)
 let upSince = 0;
 const floors = [];  // [page ms, transit ms]
 
@@ -75,6 +76,7 @@ async function pullOne() {
   if (seq <= link.seq) { link.dropped += 1; return; }  // the other request in flight brought a newer one
   link.seq = seq; link.frames += 1; link.bytes += blob.size;
   recent.push([now, blob.size, Math.max(0, now - t0 - waited)]);
+  taken.push([now, blob.size]); while (taken.length && now - taken[0][0] > 2000) taken.shift();
   link.shown.push(now); while (link.shown.length && now - link.shown[0] > 2000) link.shown.shift();
   const url = URL.createObjectURL(blob);
   $("camera").src = url;
@@ -97,7 +99,7 @@ setInterval(() => {  // the figures the camera panel shows
   const now = performance.now();
   const secs = link.shown.length > 1 ? (link.shown[link.shown.length - 1] - link.shown[0]) / 1000 : 0;
   link.fps = secs > 0 ? (link.shown.length - 1) / secs : 0;
-  const inWindow = recent.filter((r) => now - r[0] <= 2000).reduce((a, r) => a + r[1], 0);
+  const inWindow = taken.filter((r) => now - r[0] <= 2000).reduce((a, r) => a + r[1], 0);
   link.kBps = inWindow / 2000;
   const el = $("link-stats");
   if (!el) return;

@@ -18,3 +18,19 @@ def chromium() -> str:
             raise RuntimeError("CI needs Debian's chromium for the browser tests (.ci/run installs it)")
         pytest.skip("needs Debian's chromium (apt-get install chromium) for the browser tests", allow_module_level=True)
     return path
+
+
+# a field link, as CDP's Network.emulateNetworkConditions takes it: 1 Mbit/s each way, 150 ms latency
+FIELD_LINK = {"offline": False, "latency": 150, "downloadThroughput": 1_000_000 / 8, "uploadThroughput": 1_000_000 / 8}
+
+# an init script timing the page's POSTs (the commands) from call to answer: window.__posts
+POST_TIMER = """
+window.__posts = [];
+const plain = window.fetch.bind(window);
+window.fetch = async (url, opts) => {
+  const t0 = performance.now();
+  const r = await plain(url, opts);
+  if (opts && opts.method === "POST") window.__posts.push({ url: String(url), ms: performance.now() - t0, status: r.status });
+  return r;
+};
+"""
