@@ -27,18 +27,20 @@ navigator.getGamepads = () => [window.__pad];
 @pytest.fixture()
 def run(tmp_path):
     srv = Server(tmp_path / "runs", field="paper-sugar-beet", token="t", extra=["--rows", "2", "--disturb", "push@5+1:22"])
-    with playwright_api.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"])
-        ctx = browser.new_context(viewport={"width": 1400, "height": 1000}, bypass_csp=True)
-        ctx.add_init_script(PAD)
-        page = ctx.new_page()
-        page.goto(srv.url + "/")
-        page.wait_for_function("window.rownav && window.rownav.state.last && window.rownav.state.last.cmd", timeout=20000)
-        page.fill("#token-input", "t")
-        page.click("#token-save")  # the operator's first click: it enables the sound
-        yield srv, page
-        browser.close()
-    srv.close()
+    try:  # the server goes with the test, even when the page fails to come up
+        with playwright_api.sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"])
+            ctx = browser.new_context(viewport={"width": 1400, "height": 1000}, bypass_csp=True)
+            ctx.add_init_script(PAD)
+            page = ctx.new_page()
+            page.goto(srv.url + "/")
+            page.wait_for_function("window.rownav && window.rownav.state.last && window.rownav.state.last.cmd", timeout=20000)
+            page.fill("#token-input", "t")
+            page.click("#token-save")  # the operator's first click: it enables the sound
+            yield srv, page
+            browser.close()
+    finally:
+        srv.close()
 
 
 def _alerted(srv, page) -> dict:

@@ -18,22 +18,24 @@ playwright_api = pytest.importorskip("playwright.sync_api")
 
 def _dashboard(tmp_path, throttle: bool):
     srv = Server(tmp_path / "runs", field="paper-sugar-beet", token="t")
-    with playwright_api.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"])
-        ctx = browser.new_context(viewport={"width": 1400, "height": 1000}, bypass_csp=True)
-        ctx.add_init_script(POST_TIMER)
-        page = ctx.new_page()
-        cdp = ctx.new_cdp_session(page)
-        cdp.send("Network.enable")
-        if throttle:
-            cdp.send("Network.emulateNetworkConditions", FIELD_LINK)
-        page.goto(srv.url + "/")
-        page.wait_for_function("window.rownav && window.rownav.state.last && window.rownav.state.last.cmd", timeout=60000)
-        page.fill("#token-input", "t")
-        page.click("#token-save")
-        yield srv, page
-        browser.close()
-    srv.close()
+    try:  # the server goes with the test, even when the page fails to come up
+        with playwright_api.sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"])
+            ctx = browser.new_context(viewport={"width": 1400, "height": 1000}, bypass_csp=True)
+            ctx.add_init_script(POST_TIMER)
+            page = ctx.new_page()
+            cdp = ctx.new_cdp_session(page)
+            cdp.send("Network.enable")
+            if throttle:
+                cdp.send("Network.emulateNetworkConditions", FIELD_LINK)
+            page.goto(srv.url + "/")
+            page.wait_for_function("window.rownav && window.rownav.state.last && window.rownav.state.last.cmd", timeout=60000)
+            page.fill("#token-input", "t")
+            page.click("#token-save")
+            yield srv, page
+            browser.close()
+    finally:
+        srv.close()
 
 
 @pytest.fixture()
