@@ -24,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from harness.serve import Server, wait_for  # noqa: E402
 from navigator.evaluate.report import emit_report, new_report  # noqa: E402
-from tests.helpers.browser import FIELD_LINK, POST_TIMER, chromium  # noqa: E402
+from tests.helpers.browser import FIELD_LINK, POST_TIMER, open_dashboard, wait_for_state  # noqa: E402
 
 
 class Wire:
@@ -54,17 +54,10 @@ class Wire:
 
 
 def measure(p, srv: Server, url: str, throttled: bool, seconds: float) -> dict:
-    browser = p.chromium.launch(executable_path=chromium(), args=["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"])
-    ctx = browser.new_context(viewport={"width": 1400, "height": 1000}, bypass_csp=True)
-    ctx.add_init_script(POST_TIMER)
-    page = ctx.new_page()
-    cdp = ctx.new_cdp_session(page)
-    cdp.send("Network.enable")
-    if throttled:
-        cdp.send("Network.emulateNetworkConditions", FIELD_LINK)
+    browser, page, cdp = open_dashboard(p, POST_TIMER, FIELD_LINK if throttled else None)
     wire = Wire(cdp)
     page.goto(url)
-    page.wait_for_function("window.rownav && window.rownav.state.last && window.rownav.state.last.cmd", timeout=60000)
+    wait_for_state(page)
     page.fill("#token-input", "t")
     page.click("#token-save")
     page.wait_for_timeout(4000)  # (not time.sleep: CDP's events are taken only while Playwright waits)

@@ -10,7 +10,7 @@ import time
 import pytest
 
 from harness.serve import Server, wait_for
-from tests.helpers.browser import FIELD_LINK, POST_TIMER, chromium
+from tests.helpers.browser import FIELD_LINK, POST_TIMER, chromium, open_dashboard, wait_for_state
 
 CHROMIUM = chromium()
 playwright_api = pytest.importorskip("playwright.sync_api")
@@ -20,16 +20,9 @@ def _dashboard(tmp_path, throttle: bool):
     srv = Server(tmp_path / "runs", field="paper-sugar-beet", token="t")
     try:  # the server goes with the test, even when the page fails to come up
         with playwright_api.sync_playwright() as p:
-            browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"])
-            ctx = browser.new_context(viewport={"width": 1400, "height": 1000}, bypass_csp=True)
-            ctx.add_init_script(POST_TIMER)
-            page = ctx.new_page()
-            cdp = ctx.new_cdp_session(page)
-            cdp.send("Network.enable")
-            if throttle:
-                cdp.send("Network.emulateNetworkConditions", FIELD_LINK)
+            browser, page, _ = open_dashboard(p, POST_TIMER, FIELD_LINK if throttle else None)
             page.goto(srv.url + "/")
-            page.wait_for_function("window.rownav && window.rownav.state.last && window.rownav.state.last.cmd", timeout=60000)
+            wait_for_state(page)
             page.fill("#token-input", "t")
             page.click("#token-save")
             yield srv, page

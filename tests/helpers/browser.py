@@ -34,3 +34,23 @@ window.fetch = async (url, opts) => {
   return r;
 };
 """
+
+
+def open_dashboard(p, init_script: str | None = None, throttle: dict | None = None):
+    """Headless Chromium for the dashboard (Playwright's ``p``): the CSP bypassed for Playwright's
+    own scripts, ``init_script`` run first in every page and, with ``throttle``, the network
+    emulated (CDP); returns (browser, page, cdp), the page not yet loaded."""
+    browser = p.chromium.launch(executable_path=chromium(), args=["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"])
+    ctx = browser.new_context(viewport={"width": 1400, "height": 1000}, bypass_csp=True)
+    if init_script:
+        ctx.add_init_script(init_script)
+    page = ctx.new_page()
+    cdp = ctx.new_cdp_session(page)
+    cdp.send("Network.enable")
+    if throttle:
+        cdp.send("Network.emulateNetworkConditions", throttle)
+    return browser, page, cdp
+
+
+def wait_for_state(page, wait_ms: int = 60000) -> None:
+    page.wait_for_function("window.rownav && window.rownav.state.last && window.rownav.state.last.cmd", timeout=wait_ms)
