@@ -106,6 +106,13 @@ def test_low_data_sends_smaller_frames_fewer_times_a_second(loopback):
     assert fps <= 4.5, (fps, link)  # at most 4 frames a second
     assert low < 0.6 * normal, (low, normal, link)
     assert "fps" in page.locator("#link-stats").inner_text()
+    # a hidden tab (the phone in a pocket) takes no camera frames; the state still comes
+    page.evaluate("() => { Object.defineProperty(document, 'hidden', {value: true, configurable: true}); }")
+    page.wait_for_timeout(1500)
+    frames = page.evaluate("window.rownav.link.frames")
+    page.wait_for_timeout(2000)
+    assert page.evaluate("window.rownav.link.frames") - frames <= 1
+    page.evaluate("() => { Object.defineProperty(document, 'hidden', {value: false, configurable: true}); }")
     page.reload()  # the choice is kept on this device
     page.wait_for_function("window.rownav && window.rownav.link", timeout=60000)
     assert page.locator("#low-data").is_checked()

@@ -87,7 +87,7 @@ async function pullOne() {
 
 async function puller(k) {
   for (;;) {
-    if (link.low && k > 0) { await sleep(500); continue; }  // low data: one request at a time
+    if (document.hidden || (link.low && k > 0)) { await sleep(500); continue; }  // a hidden tab takes no frames; low data: one request at a time
     const t0 = performance.now();
     try { await pullOne(); } catch (e) { await sleep(1000); }
     if (link.low) await sleep(Math.max(0, LOW_DATA_INTERVAL_MS - (performance.now() - t0)));
