@@ -6,10 +6,12 @@ command, and the replay speed on a recorded bag.
 
     python scripts/bench_ros2.py [--field paper-sugar-beet] [--corner S1] [--bag-seconds 60] [--json docs/bench/ros2.json]
     python scripts/bench_ros2.py --stock kilted,jazzy [--stock-seconds 30] [--json docs/bench/ros2.json]
+    python scripts/bench_ros2.py --load [--stock kilted] [--json docs/bench/ros2.json]
 
 With ``--stock``: camera stamp to command at a stock rclpy robot (Kilted, Jazzy; TwistStamped
 says which frame each command answers), idle and with one core kept busy, p50 and p95; target
-<= 50 ms median idle (issue 33).
+<= 50 ms median idle (issue 33). ``--load``: only the runs with one core busy; target <= 50 ms
+median (issue 36).
 
 Targets (issue 18): over DDS on the paper field's S1, 100 % coverage, 0 damage, cross-track
 within 1 cm of the in-process run; median latency <= 50 ms; replay >= 3x real time.
@@ -124,7 +126,7 @@ def replay_speed(field: str, seconds: float, tmp: Path) -> dict:
     }
 
 
-def stock_latency(distros: list[str], seconds: float, tmp: Path) -> dict:
+def stock_latency(distros: list[str], seconds: float, tmp: Path, loads: tuple[bool, ...] = (False, True)) -> dict:
     """Camera stamp to command at a stock rclpy robot (TwistStamped), each distro idle and with
     one core kept busy by another process, each run in a network namespace of its own."""
     from harness.stock_ros2 import netns_prefix, ros_python
@@ -135,7 +137,7 @@ def stock_latency(distros: list[str], seconds: float, tmp: Path) -> dict:
         if prefix is None or not ros_python(distro).exists():
             out[distro] = {"skipped": "no network namespace or no ROS 2 wheels (scripts/setup.sh dev)"}
             continue
-        for load in (False, True):
+        for load in loads:
             res = tmp / f"latency-{distro}-{load}.json"
             cmd = [*prefix, sys.executable, "-m", "harness.stock_ros2", "latency", "--ros", distro, "--seconds", str(seconds)]
             cmd += ["--out", str(res)]
@@ -158,6 +160,7 @@ def main() -> int:
     ap.add_argument("--only-dds", action="store_true", help="only the run over DDS, merged into --json's other figures")
     ap.add_argument("--stock", default=None, metavar="DISTROS", help="only the latency with stock rclpy robots: kilted,jazzy")
     ap.add_argument("--stock-seconds", type=float, default=30.0)
+    ap.add_argument("--load", action="store_true", help="with --stock (default kilted,jazzy): only the runs with one core kept busy")
     ap.add_argument("--json", default=None)
     ap.add_argument("--work", default=None, help="keep the runs, bags and logs in this folder (default: a temporary one)")
     a = ap.parse_args()
@@ -166,11 +169,13 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(a.work or d)
         tmp.mkdir(parents=True, exist_ok=True)
-        if a.stock:
-            report["stock_rclpy_latency"] = {"date": report["date"], **stock_latency(a.stock.split(","), a.stock_seconds, tmp)}
-            if a.json and Path(a.json).exists():
-                old = json.loads(Path(a.json).read_text())
-                report.update({k: old[k] for k in ("date", "over_dds", "in_process", "replay") if k in old})
+        if a.stock or a.load:
+            loads = (True,) if a.load else (False, True)
+            got = stock_latency((a.stock or "kilted,jazzy").split(","), a.stock_seconds, tmp, loads)
+            old = json.loads(Path(a.json).read_text()) if a.json and Path(a.json).exists() else {}
+            keep = old.get("stock_rclpy_latency", {}) if a.load else {}  # the idle runs stay as they were
+            report["stock_rclpy_latency"] = {**keep, "date": report["date"], **got}
+            report.update({k: old[k] for k in ("date", "over_dds", "in_process", "replay") if k in old})
             emit_report(report, a.json)
             return 0
         if not a.skip_loop:

@@ -3,8 +3,9 @@ import math
 import numpy as np
 import pytest
 
-from navigator.perception.orientation import is_last_row, turning_direction
+from navigator.perception.orientation import OrientationConfig, is_last_row, turning_direction
 from navigator.perception.triangle_scan import triangle_scan
+from navigator.perception.view import neighbour_view_share, ray_length_in_view
 from tests.helpers.synth import perspective_rows, x_on_line
 
 VP = (256.0, 20.0)  # horizon inside the image, as on the real camera
@@ -182,3 +183,36 @@ def test_a_true_edge_with_a_verge_is_still_the_edge():
     rgb, mask = _field_frame(grass_left=True)
     d = turning_direction(mask, triangle_scan(mask), rgb=rgb)
     assert d.edge_side == "left"
+
+
+@pytest.mark.parametrize(
+    "vp, bottoms, unchecked",
+    [((470.0, 20.0), (-190.0, 150.0, 490.0), "left"), ((42.0, 20.0), (22.0, 362.0, 702.0), "right")],
+)
+def test_no_edge_is_called_on_a_side_the_image_does_not_show(vp, bottoms, unchecked):
+    """The camera looks along a tyre track: the central row runs by an image border, and a row
+    beyond it could not be in view (CRDLD train 693-697), so finding none there is no field edge."""
+    m = perspective_rows(vp=vp, bottoms=bottoms)
+    line = triangle_scan(m)
+    assert turning_direction(m, line, OrientationConfig(min_view=None)).turn == unchecked
+    assert turning_direction(m, line).turn == "none"
+
+
+def test_an_edge_beside_a_row_off_centre_is_still_the_edge():
+    """A row beyond the central one would be in view for most of the length of the row seen on
+    the other side: none there is the field edge."""
+    m = perspective_rows(vp=VP, bottoms=(-420.0, -90.0, 470.0))
+    line = triangle_scan(m)
+    assert line.bottom_x > 440  # the central row runs towards the bottom right corner
+    assert turning_direction(m, line).turn == "left"
+
+
+def test_the_view_share_of_a_symmetric_neighbour():
+    from navigator.perception.triangle_scan import RowLine
+
+    line = RowLine(True, 256.0, 256.0, 256.0, 20.0, 512, 512, 1.0, 1.0, 0)
+    seen = np.array([0.0, 300.0])  # a row leaving A down to the left border
+    assert neighbour_view_share(line, seen, 512, 512) == pytest.approx(1.0, abs=0.01)
+    off = RowLine(True, 500.0, 500.0, 500.0, 20.0, 512, 512, 1.0, 1.0, 0)
+    assert neighbour_view_share(off, np.array([100.0, 511.0]), 512, 512) < 0.1
+    assert ray_length_in_view(10.0, 0.0, 0.0, 512, 512) == pytest.approx(511.0)

@@ -7,8 +7,10 @@ import pytest
 from navigator.cli import main
 from navigator.evaluate.labels import central_labelled_row
 from navigator.perception.imageio import read_image
+from navigator.perception.orientation import turning_direction
 from navigator.perception.pipeline import Detector
 from navigator.perception.segment import ModelError, RowSegmenter
+from navigator.perception.triangle_scan import triangle_scan
 from navigator.robot.protocols import Pose2D
 from navigator.robot.sim.field import generate_field, load_field_config
 from navigator.robot.sim.render import FieldRenderer
@@ -96,3 +98,13 @@ def test_turning_direction_on_simulated_edge_and_middle_rows(detector, row, head
     x = 0.5 if heading == 0.0 else 5.5
     frame = r.render(Pose2D(x, float(f.row_y(row, x)), heading), 0)
     assert detector(frame.rgb).turn.turn == expected
+
+
+@pytest.mark.parametrize("frame", ["693", "694", "696", "697"])
+def test_real_tramline_frames_are_no_field_edge(shared_data, detector, frame):
+    """Real CRDLD train frames looking along a tyre track, the central row by the image border:
+    O_F called a field edge on the side out of view, on the network's mask and the labels alike."""
+    img = cv2.resize(read_image(shared_data / "train" / "image" / f"{frame}.jpg"), (512, 512))
+    assert detector(img).turn.turn == "none"
+    label = cv2.imread(str(shared_data / "train" / "label" / f"{frame}.jpg"), cv2.IMREAD_GRAYSCALE)
+    assert turning_direction(label, triangle_scan(label)).turn == "none"

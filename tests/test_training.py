@@ -240,6 +240,15 @@ def test_fine_tuning_starts_from_the_checkpoint(tiny_set, tmp_path):
     assert any(not torch.allclose(a[k].float(), fresh[k].float(), atol=1e-3) for k in a)
 
 
+def test_fine_tuning_at_another_input_size(tiny_set, tmp_path):
+    """The network is fully convolutional: a checkpoint trained at 256 px is fine-tuned at 192."""
+    args = ["train", "--data", str(tiny_set), "--val", str(tiny_set), "--epochs", "1", "--batch-size", "4", "--half-res-head"]
+    assert main(args + ["--out", str(tmp_path / "a")]) == 0
+    assert main(args + ["--input-size", "192", "--init", str(tmp_path / "a" / "rownet.pt"), "--out", str(tmp_path / "b")]) == 0
+    assert torch.load(tmp_path / "b" / "rownet.pt", weights_only=True)["input_size"] == 192
+    assert RowSegmenter(tmp_path / "b" / "rownet.onnx").input_size == 192
+
+
 def test_fine_tuning_refuses_a_checkpoint_of_another_shape(tiny_set, tmp_path, capsys):
     _train(tmp_path / "a", tiny_set, 3)  # a full-resolution head
     args = ["train", "--data", str(tiny_set), "--epochs", "1", "--half-res-head", "--init", str(tmp_path / "a" / "rownet.pt")]

@@ -28,12 +28,13 @@ def _start_from(model, cfg: TrainConfig) -> None:
         checkpoint = None
     if not isinstance(checkpoint, dict) or not {"widths", "state_dict"} <= checkpoint.keys():
         raise TrainInputError(f"{cfg.init}: not a rownet.pt checkpoint")
-    # checkpoints before 2026-12-14 (the shipped one) name only the widths
-    shape = (list(checkpoint["widths"]), checkpoint.get("full_res", cfg.full_res), checkpoint.get("input_size", cfg.input_size))
-    if shape != (list(cfg.widths), cfg.full_res, cfg.input_size):
+    # checkpoints before 2026-12-14 (the shipped one) name only the widths; the network is fully
+    # convolutional, so a checkpoint trained at another input size is fine-tuned at this one
+    shape = (list(checkpoint["widths"]), checkpoint.get("full_res", cfg.full_res))
+    if shape != (list(cfg.widths), cfg.full_res):
         raise TrainInputError(
-            f"{cfg.init}: a network of another shape (widths {shape[0]}, full-resolution head {shape[1]}, "
-            f"input {shape[2]} px); train it with the same --half-res-head and --input-size"
+            f"{cfg.init}: a network of another shape (widths {shape[0]}, full-resolution head {shape[1]}); "
+            "train it with the same --half-res-head"
         )
     try:
         model.load_state_dict(checkpoint["state_dict"])

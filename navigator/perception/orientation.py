@@ -15,6 +15,7 @@ import numpy as np
 from navigator.perception.linescan import PreparedMask, prepare_mask
 from navigator.perception.sweeps import side_sweep, without_central_row
 from navigator.perception.triangle_scan import RowLine
+from navigator.perception.view import nearest_row_point, neighbour_view_share
 
 
 @dataclass(frozen=True)
@@ -42,6 +43,11 @@ class OrientationConfig:
     row_level: float | None = 0.4
     exclusion_deg: float = 8.0  # rays this close to the central row belong to it
     min_peak: float = 0.05  # the stronger side's peak must reach this fraction of H
+    # an edge is called on a side only if a row there would be in view for at least this share of
+    # the length of the nearest row seen on the other side (``view``; chosen on CRDLD train frames
+    # 0-599, docs/MODEL.md); None: always
+    min_view: float | None = 0.5
+    view_rel: float = 0.35  # sweep maxima of at least this share of a side's highest count as rows
     verge: VergeConfig = VergeConfig()
 
 
@@ -125,7 +131,7 @@ def turning_direction(
         # row counts, and the central row goes with all of its own pixels, not just a straight band
         m, scale = (m.astype(np.float32) * scale >= cfg.row_level).astype(np.float32), 1.0
         m = without_central_row(m, line, row_level=0.5)  # runs of the 0/1 mask's ones
-    peaks = []
+    peaks, sweeps = [], []
     for side in ("left", "right"):
         pts, sums = side_sweep(m, line, side, cfg.exclusion_deg, scale)
         if rgb is not None and cfg.verge.enabled and sums.size:
@@ -134,6 +140,7 @@ def turning_direction(
                 sums = sums.copy()
                 sums[: hill[2] + 1] = 0.0  # the verge boundary and anything beyond it
         peaks.append(float(sums.max()) if sums.size else 0.0)
+        sweeps.append((pts, sums))
     left, right = peaks
     if max(left, right) < cfg.min_peak * H:
         return TurnDecision("none", math.nan, left, right)
@@ -145,7 +152,18 @@ def turning_direction(
         turn = "right"
     else:
         turn = "none"
+    if turn != "none" and cfg.min_view is not None and not edge_in_view(line, sweeps, turn, m.shape, cfg):
+        turn = "none"
     return TurnDecision(turn, o_f, left, right)
+
+
+def edge_in_view(line: RowLine, sweeps: list, turn: str, shape: tuple[int, int], cfg: OrientationConfig) -> bool:
+    """Would a row on the edge side (the side opposite ``turn``) have been in view? (``view``)"""
+    pts, sums = sweeps[0] if turn == "left" else sweeps[1]  # the side with the rows
+    seen = nearest_row_point(pts, sums, cfg.view_rel)
+    if seen is None:
+        return True
+    return neighbour_view_share(line, seen, shape[1], shape[0]) >= cfg.min_view
 
 
 def is_last_row(decision: TurnDecision, next_turn: str) -> bool:
