@@ -29,14 +29,22 @@ from navigator.perception.imageio import list_images, read_image  # noqa: E402
 from navigator.perception.segment import DEFAULT_ONNX, INPUT_SIZE  # noqa: E402
 
 
-def calibration_frames(train: Path, n: int, seed: int) -> list[np.ndarray]:
+def model_input_size(weights: str) -> int:
+    """The square input the network takes, from its ONNX input shape."""
+    import onnx
+
+    dims = onnx.load(weights, load_external_data=False).graph.input[0].type.tensor_type.shape.dim
+    return int(dims[2].dim_value) if len(dims) == 4 and dims[2].dim_value > 0 else INPUT_SIZE
+
+
+def calibration_frames(train: Path, n: int, seed: int, size: int = INPUT_SIZE) -> list[np.ndarray]:
     images = list_images(train / "image")
     if not images:
         raise SystemExit(f"no train frames under {train / 'image'}")
     pick = np.random.default_rng(seed).choice(len(images), min(n, len(images)), replace=False)
     out = []
     for i in sorted(pick):
-        small = cv2.resize(read_image(images[i]), (INPUT_SIZE, INPUT_SIZE), interpolation=cv2.INTER_AREA)
+        small = cv2.resize(read_image(images[i]), (size, size), interpolation=cv2.INTER_AREA)
         out.append(small.transpose(2, 0, 1)[None].astype(np.float32) * np.float32(1 / 255))
     return out
 
@@ -56,7 +64,7 @@ def main() -> int:
     if root is None or not root.exists():
         print("the CRDLD train split was not found: pass --train", file=sys.stderr)
         return 2
-    frames = calibration_frames(root, a.frames, a.seed)
+    frames = calibration_frames(root, a.frames, a.seed, model_input_size(a.weights))
 
     class Frames(CalibrationDataReader):
         def __init__(self) -> None:
