@@ -3,6 +3,7 @@
 the tyre-track and late-canopy groups of ``scripts/crdld_train_tracks.toml``.
 
     python scripts/bench_edges.py [--json docs/bench/edges.json] [--limit N]
+    python scripts/bench_edges.py --loop tramlines:1:S2 paper-sugar-beet:11:S2 [--json ...]
 
 Every CRDLD frame is from inside a field (rows on both sides of the base image; the dataset's
 crops and rotations only cut them off), so an edge called on one is a false edge; the four
@@ -10,11 +11,14 @@ crops and rotations only cut them off), so an edge called on one is a false edge
 its RGB, as the navigator does) and on its label, with the shipped O_F and with the view rule off
 (``OrientationConfig.min_view=None``). The view rule's threshold was chosen on train frames 0-599
 alone: the rows "train_600_749" and the test split are frames that played no part in it.
+``--loop``: simulated corners in lockstep, counting the frames on which the view rule turned an
+edge into ``none`` (none: the run is the same as without it).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from dataclasses import replace
@@ -63,6 +67,38 @@ def tally(rows: dict[str, dict], names: set[str] | None = None) -> dict:
     return res
 
 
+def loop_suppressions(specs: list[str]) -> list[dict]:
+    """Each FIELD:SEED:CORNER run to its end with the view rule's refusals counted."""
+    import navigator.perception.orientation as orientation
+    from harness.fields import BENCH_FIELDS
+    from navigator.core.messages import Mode, Start
+    from navigator.runtime.session import sim_session
+
+    refused: list[str] = []
+    rule = orientation.edge_in_view
+
+    def counting(line, sweeps, turn, shape, cfg):
+        ok = rule(line, sweeps, turn, shape, cfg)
+        if not ok:
+            refused.append(turn)
+        return ok
+
+    orientation.edge_in_view = counting
+    out = []
+    for spec in specs:
+        field, seed, corner = spec.split(":")
+        refused.clear()
+        s = sim_session(BENCH_FIELDS.get(field, field), int(seed), corner)
+        s.navigator.submit(Start(source="bench_edges"))
+        cfg = s.world.field.config
+        limit = cfg.rows * (cfg.row_length / 0.3 * 2.0 + 60.0) + 60.0
+        st = s.navigator.run_lockstep(limit, lambda st: st.mode in (Mode.DONE, Mode.FAULT, Mode.PAUSED))
+        out.append({"run": spec, "mode": st.mode.value, "rows_done": st.rows_done, "edges_refused": len(refused)})
+        print(out[-1], flush=True)
+    orientation.edge_in_view = rule
+    return out
+
+
 def _num(name: str) -> int:
     stem = Path(name).stem
     return int(stem) if stem.isdigit() else 0
@@ -72,20 +108,28 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", default=None)
     ap.add_argument("--limit", type=int, default=None, help="at most this many frames per split (a quick look)")
+    ap.add_argument("--weights", default=None, help="another ONNX network (default: the shipped one)")
+    ap.add_argument("--loop", nargs="+", default=None, metavar="FIELD:SEED:CORNER", help="count the rule's refusals in these runs")
     a = ap.parse_args()
+    if a.loop:
+        cv2.setNumThreads(1)
+        report = json.loads(Path(a.json).read_text()) if a.json and Path(a.json).exists() else new_report(benchmark="edges")
+        report["loop"] = {"date": time.strftime("%Y-%m-%d"), "runs": loop_suppressions(a.loop)}
+        emit_report(report, a.json)
+        return 0
     root = shared_dataset()
     if root is None:
         print("the shared dataset (../shared/data/crdld-rgbd) is not here", file=sys.stderr)
         return 2
     edges = root.parent / "field-edge-examples"
-    det = Detector()
+    det = Detector(weights=a.weights)
     t0 = time.perf_counter()
     per = {}
     for split in ("train", "test"):
         per[split] = {p.name: decide(det, p, root / split / "label" / p.name) for p in list_images(root / split / "image")[: a.limit]}
     per["edge"] = {p.name: decide(det, p, None) for p in list_images(edges / "image")} if (edges / "image").exists() else {}
     train = per["train"]
-    report = new_report(benchmark="edges")
+    report = new_report(benchmark="edges", weights=a.weights or "shipped")
     report["summary"] = {
         "train_0_599 (tuning)": tally(train, {n for n in train if _num(n) < 600}),
         "train_600_749 (held out)": tally(train, {n for n in train if _num(n) >= 600}),

@@ -37,6 +37,17 @@ def model_input_size(weights: str) -> int:
     return int(dims[2].dim_value) if len(dims) == 4 and dims[2].dim_value > 0 else INPUT_SIZE
 
 
+def keep_metadata(source: str, out: str) -> None:
+    """The source network's metadata properties (how it is to be run) on the quantised one."""
+    import onnx
+
+    props = {p.key: p.value for p in onnx.load(source, load_external_data=False).metadata_props}
+    if props:
+        q = onnx.load(out)
+        onnx.helper.set_model_props(q, {**{p.key: p.value for p in q.metadata_props}, **props})
+        onnx.save(q, out)
+
+
 def calibration_frames(train: Path, n: int, seed: int, size: int = INPUT_SIZE) -> list[np.ndarray]:
     images = list_images(train / "image")
     if not images:
@@ -86,6 +97,7 @@ def main() -> int:
             weight_type=QuantType.QInt8,
             calibrate_method=CalibrationMethod.MinMax,
         )
+    keep_metadata(a.weights, a.out)
     print(f"{a.out}: {Path(a.out).stat().st_size} bytes, calibrated on {len(frames)} frames of {root}")
     return 0
 

@@ -2,6 +2,7 @@
 exported ONNX model runs in the inference segmenter."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -279,3 +280,41 @@ def test_emphasis_draws_named_frames_and_cuts_weeds_from_them(tiny_set, tmp_path
     groups.write_text('[dense_weeds]\nframes = ["0-2"]\n')
     assert main(args[:-2] + ["--emphasis-factor", "0", "--out", str(tmp_path / "o")]) == 2
     assert "--emphasis-factor must be above 0" in capsys.readouterr().err
+
+
+def test_a_distilled_network_learns_its_teacher_and_runs_in_one_pass(tiny_set, tmp_path):
+    """--distil: the student's loss includes the teacher's mirror-averaged prediction; the export
+    says so, the segmenter then runs it in one pass, and the INT8 script keeps the mark."""
+    _train(tmp_path / "teacher", tiny_set, 3)
+    teacher = tmp_path / "teacher" / "rownet.onnx"
+    assert RowSegmenter(teacher).flip  # an ordinary network: the frame and its mirror image
+    args = ["train", "--data", str(tiny_set), "--epochs", "1", "--batch-size", "4", "--seed", "3"]
+    assert main(args + ["--distil", str(teacher), "--distil-weight", "1.0", "--out", str(tmp_path / "s")]) == 0
+    student = RowSegmenter(tmp_path / "s" / "rownet.onnx")
+    assert not student.flip
+    assert RowSegmenter(tmp_path / "s" / "rownet.onnx", flip=True).flip  # the caller may still ask for both
+    a = torch.load(tmp_path / "s" / "rownet.pt", weights_only=True)["state_dict"]
+    b = torch.load(tmp_path / "teacher" / "rownet.pt", weights_only=True)["state_dict"]
+    assert any(not torch.equal(a[k], b[k]) for k in a)  # the same seed without the teacher gives the teacher
+    import importlib.util
+
+    import onnx
+
+    spec = importlib.util.spec_from_file_location("quantize_model", Path(__file__).parent.parent / "scripts" / "quantize_model.py")
+    quantize_model = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(quantize_model)
+    bare = onnx.load(str(tmp_path / "s" / "rownet.onnx"))
+    del bare.metadata_props[:]
+    onnx.save(bare, str(tmp_path / "bare.onnx"))
+    assert RowSegmenter(tmp_path / "bare.onnx").flip
+    quantize_model.keep_metadata(str(tmp_path / "s" / "rownet.onnx"), str(tmp_path / "bare.onnx"))
+    assert not RowSegmenter(tmp_path / "bare.onnx").flip  # what a quantised copy of the student gets
+
+
+@pytest.mark.parametrize(
+    "extra, msg",
+    [(["--distil", "nope.onnx"], "no such network"), (["--distil-weight", "0"], "--distil-weight")],
+)
+def test_distillation_arguments_are_checked(tiny_set, tmp_path, capsys, extra, msg):
+    assert main(["train", "--data", str(tiny_set), "--out", str(tmp_path / "o"), *extra]) == 2
+    assert msg in capsys.readouterr().err

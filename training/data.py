@@ -42,6 +42,8 @@ class TrainConfig:
     init: Path | None = None  # a rownet.pt to start from (fine-tuning) instead of a random initialisation
     emphasis: Path | None = None  # frame groups (TOML) of the first folder drawn more often; their weeds are pasted
     emphasis_factor: float = 3.0  # how many times as often an emphasised frame is drawn
+    distil: Path | None = None  # a teacher ONNX network: learn its mirror-averaged prediction, for one pass
+    distil_weight: float = 0.5  # the teacher's share of the loss (the labels' is the rest)
 
 
 def load_split(

@@ -17,7 +17,9 @@ def to_tensor(batch_rgb: np.ndarray):
     return torch.from_numpy(np.ascontiguousarray(batch_rgb.transpose(0, 3, 1, 2))).float().div_(255.0)
 
 
-def export_onnx(model, path: Path, size: int = INPUT_SIZE) -> None:
+def export_onnx(model, path: Path, size: int = INPUT_SIZE, metadata: dict[str, str] | None = None) -> None:
+    """The network as ONNX with a dynamic batch axis; ``metadata`` goes into the model's properties
+    (how ``RowSegmenter`` is to run it)."""
     import warnings
 
     import torch
@@ -36,3 +38,9 @@ def export_onnx(model, path: Path, size: int = INPUT_SIZE) -> None:
             dynamo=False,
             dynamic_axes={"image": {0: "batch"}, "logits": {0: "batch"}},
         )
+    if metadata:
+        import onnx
+
+        proto = onnx.load(str(path))
+        onnx.helper.set_model_props(proto, {**{p.key: p.value for p in proto.metadata_props}, **metadata})
+        onnx.save(proto, str(path))

@@ -54,7 +54,9 @@ def _save(model, cfg: TrainConfig, images, history: list, t_start: float) -> dic
     model.eval()
     checkpoint = {"widths": list(cfg.widths), "full_res": cfg.full_res, "input_size": cfg.input_size, "state_dict": model.state_dict()}
     torch.save(checkpoint, cfg.out / "rownet.pt")
-    export_onnx(model, cfg.out / "rownet.onnx", cfg.input_size)
+    from training.distil import SINGLE_PASS_KEY
+
+    export_onnx(model, cfg.out / "rownet.onnx", cfg.input_size, {SINGLE_PASS_KEY: "off"} if cfg.distil else None)
     summary = {
         "config": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items()},
         "parameters": count_parameters(model),
@@ -95,6 +97,12 @@ def train(cfg: TrainConfig) -> dict:
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=cfg.lr, total_steps=total, pct_start=0.1)
     pos_weight = torch.tensor(4.0)
 
+    teacher = None
+    if cfg.distil is not None:
+        from training.distil import Teacher
+
+        teacher = Teacher(cfg.distil, threads=cfg.threads)
+
     def loss_fn(logits: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
         bce = F.binary_cross_entropy_with_logits(logits, target, pos_weight=pos_weight)
         p = torch.sigmoid(logits)
@@ -118,7 +126,12 @@ def train(cfg: TrainConfig) -> dict:
             xs, ts = _samples(images, labels, idx, patches, weeds, cfg, rng)
             x = to_tensor(np.stack(xs))
             t = torch.from_numpy(np.stack(ts))[:, None]
-            loss = loss_fn(model(x), t)
+            logits = model(x)
+            loss = loss_fn(logits, t)
+            if teacher is not None:
+                soft = torch.from_numpy(teacher(xs, tuple(t.shape[2:])))
+                soft_loss = F.binary_cross_entropy_with_logits(logits, soft, pos_weight=pos_weight)
+                loss = (1 - cfg.distil_weight) * loss + cfg.distil_weight * soft_loss
             opt.zero_grad()
             loss.backward()
             opt.step()

@@ -46,6 +46,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             load_frame_groups(Path(args.emphasis))
         except FrameGroupError as exc:
             raise UsageError(f"--emphasis {exc}") from None
+    _check_distil(args)
     if args.input_size < 64 or args.input_size % 32:  # the stem and four poolings halve it five times
         raise UsageError("--input-size must be a multiple of 32, at least 64")
     for d in data + ([val] if val else []):
@@ -70,6 +71,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         init=Path(args.init) if args.init else None,
         emphasis=Path(args.emphasis) if args.emphasis else None,
         emphasis_factor=args.emphasis_factor,
+        distil=Path(args.distil) if args.distil else None,
+        distil_weight=args.distil_weight,
     )
     try:
         summary = train(cfg)
@@ -77,6 +80,13 @@ def cmd_train(args: argparse.Namespace) -> int:
         raise UsageError(str(exc)) from None
     print(f"trained {summary['parameters']} parameters on {summary['train_frames']} frames in {summary['minutes']} min -> {cfg.out}")
     return 0
+
+
+def _check_distil(args: argparse.Namespace) -> None:
+    if args.distil and not Path(args.distil).is_file():
+        raise UsageError(f"--distil {args.distil}: no such network (a rownet.onnx)")
+    if not 0.0 < args.distil_weight <= 1.0:
+        raise UsageError("--distil-weight must be a share above 0, at most 1")
 
 
 def add_parser(sub) -> None:
@@ -105,4 +115,11 @@ def add_parser(sub) -> None:
                    help="frame groups of the first --data folder to draw more often; with --weed-paste, "
                         "the weeds pasted are cut from between their rows (e.g. scripts/crdld_train_weeds.toml)")  # fmt: skip
     t.add_argument("--emphasis-factor", type=float, default=3.0, help="how many times as often an emphasised frame is drawn")
+    t.add_argument(
+        "--distil",
+        metavar="TEACHER.onnx",
+        default=None,
+        help="learn this network's mirror-averaged prediction besides the labels; the result runs in one pass",
+    )
+    t.add_argument("--distil-weight", type=float, default=0.5, help="the teacher's share of the loss (default: 0.5)")
     t.set_defaults(func=cmd_train)

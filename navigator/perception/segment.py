@@ -16,6 +16,9 @@ import numpy as np
 WEIGHTS_DIR = Path(__file__).parent / "weights"
 DEFAULT_ONNX = WEIGHTS_DIR / "rownet.onnx"
 INPUT_SIZE = 256
+# ONNX metadata property: "off" for a network trained to run in one pass (a distilled student that
+# learnt its teacher's mirror average, ``rownav train --distil``)
+SINGLE_PASS_KEY = "rownav.mirror_average"
 
 
 class ModelError(RuntimeError):
@@ -38,9 +41,10 @@ class RowSegmenter:
     With ``flip`` (default) the frame and its mirror image go through the network together
     and the mirrored prediction is flipped back and averaged: rows are left-right symmetric
     structures, and the average is steadier where the network hesitates (2 % more frames
-    within 5 deg / 25 px on the validation split, for about 4 ms)."""
+    within 5 deg / 25 px on the validation split). ``flip=None`` takes what the network's
+    metadata says (``SINGLE_PASS_KEY``): a distilled network runs in one pass."""
 
-    def __init__(self, onnx_path: Path | None = None, threads: int | None = None, flip: bool = True) -> None:
+    def __init__(self, onnx_path: Path | None = None, threads: int | None = None, flip: bool | None = None) -> None:
         path = Path(onnx_path or os.environ.get("ROWNAV_WEIGHTS", DEFAULT_ONNX))
         if not path.exists():
             raise ModelError(f"segmentation weights not found at {path}; train them with `rownav train`")
@@ -61,7 +65,8 @@ class RowSegmenter:
         shape = self._session.get_inputs()[0].shape
         self.input_size = int(shape[2]) if isinstance(shape[2], int) else INPUT_SIZE
         self._batched = not isinstance(shape[0], int) or shape[0] != 1
-        self.flip = flip
+        meta = self._session.get_modelmeta().custom_metadata_map
+        self.flip = meta.get(SINGLE_PASS_KEY) != "off" if flip is None else flip
         self.path = path
         self(np.zeros((self.input_size, self.input_size, 3), np.uint8))  # warm-up: first runs are slow
 
