@@ -8,8 +8,6 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from navigator.perception.segment import SINGLE_PASS_KEY  # noqa: F401 - written by the export of a student
-
 
 class Teacher:
     """The teacher's mirror-averaged row probabilities for a batch of the student's inputs."""

@@ -54,7 +54,7 @@ def _save(model, cfg: TrainConfig, images, history: list, t_start: float) -> dic
     model.eval()
     checkpoint = {"widths": list(cfg.widths), "full_res": cfg.full_res, "input_size": cfg.input_size, "state_dict": model.state_dict()}
     torch.save(checkpoint, cfg.out / "rownet.pt")
-    from training.distil import SINGLE_PASS_KEY
+    from navigator.perception.segment import SINGLE_PASS_KEY
 
     export_onnx(model, cfg.out / "rownet.onnx", cfg.input_size, {SINGLE_PASS_KEY: "off"} if cfg.distil else None)
     summary = {
