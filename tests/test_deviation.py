@@ -85,6 +85,22 @@ def test_a_row_slanted_from_the_followed_one_is_no_row_for_the_wheels():
     assert (AlertKind.WHEEL_ON_ROW, Severity.TAKEOVER_REQUEST) in kinds(parallel)
 
 
+def test_in_a_gap_of_the_followed_row_a_slanted_line_is_still_no_row_for_the_wheels():
+    """gappy, seed 2 (held out): the followed row runs into a gap and only TSM's slanted line on a
+    neighbour is left, 25 cm right and turned 9 degrees; a takeover request was raised on it. The
+    followed row's last heading rules it out; a parallel line there is still met."""
+
+    def gap(lines):
+        return lambda t: row(t) if t < 0.3 else row(t, lateral_m=None, heading_deg=None, rows_seen=lines)
+
+    slanted = run(DeviationMonitor(), gap(((0.25, -9.2),)), 1.5)
+    assert not any(ch.kind is AlertKind.WHEEL_ON_ROW for _, ch in slanted)
+    parallel = run(DeviationMonitor(), gap(((0.2, 0.5),)), 1.5)
+    assert (AlertKind.WHEEL_ON_ROW, Severity.TAKEOVER_REQUEST) in kinds(parallel)
+    stale = run(DeviationMonitor(), lambda t: row(t) if t < 0.3 else row(t, lateral_m=None, heading_deg=None, rows_seen=((0.25, -9.2),) if t > 4 else ()), 5.5)
+    assert (AlertKind.WHEEL_ON_ROW, Severity.TAKEOVER_REQUEST) in kinds(stale)  # seconds later the old heading is forgotten
+
+
 def test_a_row_seen_nearer_the_followed_one_than_half_the_spacing_is_the_followed_row():
     """Rows lie a spacing apart: TSM's line 11 cm from the followed row (a chord on a curved row,
     the trial's false takeover request) is that row seen worse, not one under a wheel. A row a

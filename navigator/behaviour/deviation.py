@@ -129,6 +129,7 @@ class DeviationMonitor:
         self._slip_since: float | None = None
         self._drift: deque[tuple[float, float]] = deque()  # (t, y) of the straddled row
         self._straddled: tuple[float, float, float] | None = None  # (t seen, t, y): the straddled row, carried on while unseen
+        self._heading: tuple[float, float] | None = None  # (t, deg) of the followed row when last seen
 
     # -- the signals ----------------------------------------------------------------------------------
     def candidates(self, s: DeviationSignals) -> list[Candidate]:
@@ -195,14 +196,19 @@ class DeviationMonitor:
         where its drift across (a slope's sideslip) takes it: the plants in view sliding across, or
         where none are matched from frame to frame, the row's own drift. Rows rule each other out:
         one turned from the followed row by more than ``rows_parallel_deg`` is TSM's line slanted
-        across a curve or a row's start (rows run side by side), not a row the wheels meet, and one
-        nearer the followed row than half the spacing is the followed row, seen worse (TSM's chord)."""
+        across a curve or a row's start (rows run side by side), not a row the wheels meet (in a gap of
+        the followed row, turned from where it was last seen), and one nearer the followed row than
+        half the spacing is the followed row, seen worse (TSM's chord)."""
         c = self.config
-        if not s.rows_seen:
+        if s.heading_deg is not None:
+            self._heading = (s.t, s.heading_deg)
+        last = self._heading if self._heading is not None and s.t - self._heading[0] <= c.unseen_track_s else None
+        heading = s.heading_deg if s.heading_deg is not None else (last[1] if last else None)
+        rows = [r for r in s.rows_seen if heading is None or abs(r[1] - heading) <= c.rows_parallel_deg]
+        if not rows:  # none in view, or only lines slanted across the followed row
             self._drift.clear()
             return self._wheels_unseen(s)
         lo, hi = c.wheel_inner_m - c.plant_margin_m, c.wheel_outer_m + c.plant_margin_m
-        rows = [r for r in s.rows_seen if s.heading_deg is None or abs(r[1] - s.heading_deg) <= c.rows_parallel_deg]
         if s.lateral_m is not None and s.row_spacing:  # rows lie a spacing apart: one nearer the followed row is that row, seen worse
             followed = s.rows_seen[0]
             rows = [r for r in rows if r is followed or abs(r[0] - followed[0]) >= c.same_row_share * s.row_spacing] or [followed]
