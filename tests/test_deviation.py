@@ -88,7 +88,8 @@ def test_a_row_slanted_from_the_followed_one_is_no_row_for_the_wheels():
 def test_in_a_gap_of_the_followed_row_a_slanted_line_is_still_no_row_for_the_wheels():
     """gappy, seed 2 (held out): the followed row runs into a gap and only TSM's slanted line on a
     neighbour is left, 25 cm right and turned 9 degrees; a takeover request was raised on it. The
-    followed row's last heading rules it out; a parallel line there is still met."""
+    followed row's last heading, carried on by odometry's turning, rules it out; a parallel line
+    there is still met."""
 
     def gap(lines):
         return lambda t: row(t) if t < 0.3 else row(t, lateral_m=None, heading_deg=None, rows_seen=lines)
@@ -97,8 +98,23 @@ def test_in_a_gap_of_the_followed_row_a_slanted_line_is_still_no_row_for_the_whe
     assert not any(ch.kind is AlertKind.WHEEL_ON_ROW for _, ch in slanted)
     parallel = run(DeviationMonitor(), gap(((0.2, 0.5),)), 1.5)
     assert (AlertKind.WHEEL_ON_ROW, Severity.TAKEOVER_REQUEST) in kinds(parallel)
-    stale = run(DeviationMonitor(), lambda t: row(t) if t < 0.3 else row(t, lateral_m=None, heading_deg=None, rows_seen=((0.25, -9.2),) if t > 4 else ()), 5.5)
-    assert (AlertKind.WHEEL_ON_ROW, Severity.TAKEOVER_REQUEST) in kinds(stale)  # seconds later the old heading is forgotten
+
+    def long_gap(t):
+        return row(t) if t < 0.3 else row(t, lateral_m=None, heading_deg=None, rows_seen=((0.18, 11.9),) if t > 4 else ())
+
+    assert not any(ch.kind is AlertKind.WHEEL_ON_ROW for _, ch in run(DeviationMonitor(), long_gap, 5.5))  # seed 2 S2: 4 s into a gap
+
+    def turned(lines):  # the robot turns left at 10 deg/s in the gap, then a line comes into view
+        w = math.radians(10.0)
+        return lambda t: (
+            row(t)
+            if t < 0.3
+            else row(t, lateral_m=None, heading_deg=None, rows_seen=lines if t > 1.5 else (), odom_w=w if t < 1.3 else 0.0)
+        )
+
+    parallel_now = run(DeviationMonitor(), turned(((0.2, 10.0),)), 2.5)
+    assert (AlertKind.WHEEL_ON_ROW, Severity.TAKEOVER_REQUEST) in kinds(parallel_now)
+    assert not any(ch.kind is AlertKind.WHEEL_ON_ROW for _, ch in run(DeviationMonitor(), turned(((0.2, 0.0),)), 2.5))
 
 
 def test_a_row_seen_nearer_the_followed_one_than_half_the_spacing_is_the_followed_row():

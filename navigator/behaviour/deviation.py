@@ -138,7 +138,7 @@ class DeviationMonitor:
         if settled:
             out += self._off_row(s) + self._steering(s) + self._jump(s) + self._weak(s) + self._wheels(s) + self._plants(s)
         else:
-            self._last_lateral, self._sat_since = None, None
+            self._last_lateral, self._sat_since, self._heading = None, None, None
         out += self._stuck(s) + self._slip(s)
         return out
 
@@ -197,13 +197,14 @@ class DeviationMonitor:
         where none are matched from frame to frame, the row's own drift. Rows rule each other out:
         one turned from the followed row by more than ``rows_parallel_deg`` is TSM's line slanted
         across a curve or a row's start (rows run side by side), not a row the wheels meet (in a gap of
-        the followed row, turned from where it was last seen), and one nearer the followed row than
+        the followed row, from its last heading and odometry's turning since), and one nearer the followed row than
         half the spacing is the followed row, seen worse (TSM's chord)."""
         c = self.config
         if s.heading_deg is not None:
             self._heading = (s.t, s.heading_deg)
-        last = self._heading if self._heading is not None and s.t - self._heading[0] <= c.unseen_track_s else None
-        heading = s.heading_deg if s.heading_deg is not None else (last[1] if last else None)
+        elif self._heading is not None:  # in a gap, the robot's own turning (odometry) carries it on
+            self._heading = (s.t, self._heading[1] + math.degrees(s.odom_w) * (s.t - self._heading[0]))
+        heading = None if self._heading is None else self._heading[1]
         rows = [r for r in s.rows_seen if heading is None or abs(r[1] - heading) <= c.rows_parallel_deg]
         if not rows:  # none in view, or only lines slanted across the followed row
             self._drift.clear()
