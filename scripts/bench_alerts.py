@@ -161,8 +161,14 @@ def run_clean(case: dict) -> dict:
             if r.alert.severity.value == "takeover_request" or any(h.get("severity") == "takeover_request" for h in r.history)
         ),
         "notices": sum(1 for r in recs if r.alert.severity.value == "notice"),
-        "alerts": [(round(r.alert.t, 1), r.alert.kind.value, r.alert.severity.value, r.alert.cause) for r in recs][:10],
+        "alerts": [(round(r.alert.t, 1), r.alert.kind.value, r.alert.severity.value, r.alert.cause) for r in listed_alerts(recs)],
     }
+
+
+def listed_alerts(recs: list) -> list:
+    """What a row lists: every alert that was a warning or a takeover request, and the first ten notices."""
+    notices = [r for r in recs if r.alert.severity.value == "notice" and not r.history][:10]
+    return [r for r in recs if r in notices or r.alert.severity.value != "notice" or r.history]
 
 
 def run_loop(case: dict) -> dict:

@@ -117,6 +117,50 @@ def test_in_a_gap_of_the_followed_row_a_slanted_line_is_still_no_row_for_the_whe
     assert not any(ch.kind is AlertKind.WHEEL_ON_ROW for _, ch in run(DeviationMonitor(), turned(((0.2, 0.0),)), 2.5))
 
 
+def test_a_row_entered_with_only_its_neighbours_in_view_takes_their_heading():
+    """gappy, seed 2 S2: after a re-entry the followed row was not seen, only its neighbour 48 cm
+    left and parallel; 9 s on, TSM's line turned 12 degrees 18 cm beside the robot raised a
+    takeover request. The neighbours' heading rules the slanted line out; a parallel one is met."""
+
+    def neighbours_then(line):
+        return lambda t: row(t, lateral_m=None, heading_deg=None, rows_seen=((-0.48, 0.3),) if t < 3.0 else (line,))
+
+    assert not any(ch.kind is AlertKind.WHEEL_ON_ROW for _, ch in run(DeviationMonitor(), neighbours_then((0.18, 12.0)), 4.5))
+    assert (AlertKind.WHEEL_ON_ROW, Severity.TAKEOVER_REQUEST) in kinds(run(DeviationMonitor(), neighbours_then((0.18, 1.0)), 4.5))
+
+
+def test_in_a_gap_the_imu_carries_the_heading_through_a_turn_odometry_misses():
+    """A heading kick (the wheels do not count it, the IMU does) in a gap of the followed row: the
+    row then seen turned with the robot is a row the wheels meet, not a slanted line."""
+
+    def kicked(t):
+        imu_w = math.radians(20.0) if 0.5 <= t < 1.0 else 0.0
+        if t < 0.3:
+            return row(t, imu_w=0.0)
+        return row(t, lateral_m=None, heading_deg=None, rows_seen=((0.2, 10.0),) if t > 1.2 else (), odom_w=0.0, imu_w=imu_w)
+
+    assert (AlertKind.WHEEL_ON_ROW, Severity.TAKEOVER_REQUEST) in kinds(run(DeviationMonitor(), kicked, 2.5))
+
+
+def test_a_row_is_watched_once_the_robot_has_entered_it():
+    """curved, seed 2 S2: at the row's start TSM's chord put the row 13.5 cm beside the robot (4.5
+    cm in truth) while the steering still brought it in, turned 8 degrees; a takeover request was
+    raised 0.5 m in. Until the robot has been on the row's line once, or ``settle_max_m`` in, the
+    row is not watched; after that the same offset is."""
+
+    def entering(t, converged_at=None):
+        on_line = converged_at is not None and converged_at <= t < converged_at + 0.5
+        lat, hd = (0.0, 1.0) if on_line else (-0.136, 8.5)
+        return row(t, along=0.4 + 0.3 * t, lateral_m=lat, heading_deg=hd, rows_seen=((lat, hd),))
+
+    assert run(DeviationMonitor(), entering, (C.settle_max_m - 0.4) / 0.3 - 0.2) == []
+    late = run(DeviationMonitor(), entering, (C.settle_max_m - 0.4) / 0.3 + 1.0)
+    assert late and late[0][0] >= (C.settle_max_m - 0.4) / 0.3 - 0.1
+    entered = run(DeviationMonitor(), lambda t: entering(t, converged_at=0.5), 2.0)
+    assert (AlertKind.WHEEL_ON_ROW, Severity.TAKEOVER_REQUEST) in kinds(entered)
+    assert entered[0][0] < 1.5
+
+
 def test_a_row_seen_nearer_the_followed_one_than_half_the_spacing_is_the_followed_row():
     """Rows lie a spacing apart: TSM's line 11 cm from the followed row (a chord on a curved row,
     the trial's false takeover request) is that row seen worse, not one under a wheel. A row a
@@ -306,3 +350,40 @@ def test_damage_with_no_warning_before_it_is_counted():
     assert damage_unalerted(times, [rec(9.0, Severity.WARNING, 9.5)]) == 1  # warned 0.5-1 s before the first
     assert damage_unalerted(times, [rec(9.0, Severity.NOTICE, None)]) == 2  # a notice is no warning
     assert damage_unalerted(times, [rec(15.0, Severity.TAKEOVER_REQUEST, None)]) == 1
+
+
+def test_the_line_of_the_straddled_row_moving_faster_than_a_robot_can_drift_is_no_drift():
+    """wide-long, seed 2, S2-S4 (on this machine): TSM's line on the followed row moved 8 cm
+    between two frames and stayed; fitted over 0.6 s that step was a drift of 0.17 m/s, and a
+    takeover request. More than ``drift_step_m`` between frames, the drift starts afresh; a push
+    moving the row 3 cm a frame is still followed."""
+    from dataclasses import replace
+
+    seen = (-0.063, -0.060, -0.068, -0.065, -0.066, -0.064, -0.068, 0.017, 0.018, 0.020, 0.024, 0.025, 0.022)  # 22.7-23.9 s
+
+    def step(t):
+        lat = seen[min(int(round(t / 0.1)), len(seen) - 1)]
+        return row(t, lateral_m=lat, heading_deg=0.8, rows_seen=((lat, 0.8),))
+
+    assert not any(ch.kind is AlertKind.WHEEL_ON_ROW for _, ch in run(DeviationMonitor(), step, 1.35))
+    assert any(ch.kind is AlertKind.WHEEL_ON_ROW for _, ch in run(DeviationMonitor(replace(C, drift_step_m=0.1)), step, 1.35))
+
+    def push(t):  # 0.25 m/s to the right: the row slides left
+        lat = -0.25 * t
+        return row(t, lateral_m=lat, heading_deg=0.0, rows_seen=((lat, 0.0),))
+
+    raised = [(t, ch) for t, ch in run(DeviationMonitor(), push, 0.6) if ch.kind is AlertKind.WHEEL_ON_ROW]
+    assert raised and raised[0][0] <= 0.5  # before the row reaches the band (0.52 s)
+
+
+def test_a_row_entered_unseen_takes_its_heading_from_the_row_line_followed():
+    """gappy, seed 2 S4 (on this machine): re-entered with the row's first plants missing, the
+    robot was 1.5 m in with no row seen when TSM's line turned 12 degrees came into view 21 cm
+    beside it: a takeover request. The row line the robot follows (odometry) gives the rows'
+    direction; a line along it is still met."""
+
+    def unseen_then(line):
+        return lambda t: row(t, lateral_m=None, heading_deg=None, row_line=(0.0, 0.1), rows_seen=() if t < 1.0 else (line,))
+
+    assert not any(ch.kind is AlertKind.WHEEL_ON_ROW for _, ch in run(DeviationMonitor(), unseen_then((-0.215, -11.8)), 2.0))
+    assert (AlertKind.WHEEL_ON_ROW, Severity.TAKEOVER_REQUEST) in kinds(run(DeviationMonitor(), unseen_then((-0.215, -0.5)), 2.0))

@@ -116,6 +116,8 @@ class FieldStatus:
     lateral_m: float | None = None  # camera-based cross-track estimate: robot left of the row positive
     heading_error_deg: float | None = None
     along: float | None = None  # m driven into the row being followed (odometry)
+    row_line_m: float | None = None  # the robot left of the row line it follows (odometry, the row seen or not)
+    row_line_heading_deg: float | None = None  # and turned left of it
     eor_along: float | None = None  # where this frame saw the row's end, along the row
     steer_saturated: bool = False  # the row follower's steering at its limit
     help_needed: str | None = None  # the automation holds and asks the operator (a row lost)
@@ -434,6 +436,14 @@ def in_row(nav: FieldNavigator) -> bool:
     return st.behaviour is Behaviour.ROW_FOLLOWING or (sw is not None and sw.needs.row_end)
 
 
+def following_line(nav: FieldNavigator) -> bool:
+    """The robot follows a row line whose place against it odometry knows (not in a switch, nor
+    where the pose stands still: a replayed video)."""
+    st = nav.status
+    known = st.row_line_m is not None and st.row_line_heading_deg is not None
+    return st.behaviour is Behaviour.ROW_FOLLOWING and nav.pose_means_motion and known
+
+
 def deviation_signals(nav: FieldNavigator, t: float, det: Detection | None) -> DeviationSignals:
     """What this step tells the deviation monitor: the row seen against the robot, the
     steering, the row's support in the mask and where its end was seen (the robot's motion is
@@ -459,6 +469,7 @@ def deviation_signals(nav: FieldNavigator, t: float, det: Detection | None) -> D
         along=st.along,
         lateral_m=st.lateral_m,
         heading_deg=st.heading_error_deg,
+        row_line=(st.row_line_m, st.row_line_heading_deg) if following_line(nav) else None,
         rows_seen=tuple(rows),
         steering_saturated=st.steer_saturated,
         row_spacing=nav.row_spacing,

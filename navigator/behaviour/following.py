@@ -161,6 +161,8 @@ class RowFollowing:
         st.votes = dict(self.turn_vote.votes)
         line = self.row_line.line()
         heading = line.heading if line else pose.yaw
+        st.row_line_m = line.lateral(pose) if line else None
+        st.row_line_heading_deg = math.degrees(wrap_angle(pose.yaw - line.heading)) if line else None
         along = Line2D(heading, start).along(pose)
         # end of row: a vote over recent frames of where on the ground the row ends
         dist = self.ground.eor_distance(view) if view is not None else None
