@@ -387,3 +387,17 @@ def test_a_row_entered_unseen_takes_its_heading_from_the_row_line_followed():
 
     assert not any(ch.kind is AlertKind.WHEEL_ON_ROW for _, ch in run(DeviationMonitor(), unseen_then((-0.215, -11.8)), 2.0))
     assert (AlertKind.WHEEL_ON_ROW, Severity.TAKEOVER_REQUEST) in kinds(run(DeviationMonitor(), unseen_then((-0.215, -0.5)), 2.0))
+
+
+def test_a_line_the_follower_did_not_take_near_its_row_line_is_that_row_unless_the_plants_slide():
+    """curved, seed 2 S4 (on this machine): the follower refused TSM's line 12-13 cm beside the
+    robot (its chord of the curved row; the robot 1-3 cm off), and the wheels' check took it for a
+    row. Near the row line followed, and with the plants in view not sliding across, it is that
+    row seen worse; with them sliding (a sideslip odometry did not count), a row the wheels meet."""
+
+    def refused(sideways, row_line=(0.0, 1.0)):
+        return lambda t: row(t, lateral_m=None, heading_deg=None, row_line=row_line, rows_seen=((-0.13, 1.5),), ground_sideways=sideways)
+
+    assert not any(ch.kind is AlertKind.WHEEL_ON_ROW for _, ch in run(DeviationMonitor(), refused(0.0), 2.0))
+    assert any(ch.kind is AlertKind.WHEEL_ON_ROW for _, ch in run(DeviationMonitor(), refused(0.0, row_line=None), 2.0))
+    assert any(ch.kind is AlertKind.WHEEL_ON_ROW for _, ch in run(DeviationMonitor(), refused(-0.1), 2.0))
