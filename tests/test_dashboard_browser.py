@@ -43,8 +43,8 @@ def text(page, sel: str) -> str:
 def test_page_loads_with_camera_and_map(page, srv):
     page.wait_for_function("document.getElementById('mode-badge').textContent === 'idle'", timeout=15000)
     # the MJPEG camera shows frames
-    page.wait_for_function("document.getElementById('camera').naturalWidth > 0", timeout=15000)
-    assert page.evaluate("document.getElementById('camera').naturalWidth") == 480
+    # (the stream may reconnect between two reads, which resets naturalWidth to 0: wait for the size itself)
+    page.wait_for_function("document.getElementById('camera').naturalWidth === 480", timeout=15000)
     assert page.locator("#btn-estop").is_visible()
     import navigator
 
