@@ -40,6 +40,7 @@ from navigator.control.row_following import RowFollower, RowFollowingConfig
 from navigator.core.events import Event, Failure, FieldComplete, OperatorWarning, RowDone
 from navigator.core.geometry import CameraIntrinsics, CameraMount, Line2D
 from navigator.core.messages import Behaviour, Choice
+from navigator.perception.bend import BendConfig
 from navigator.perception.orientation import OrientationConfig
 from navigator.perception.pipeline import Detection
 from navigator.robot.protocols import CameraFrame, Pose2D, VelocityCommand
@@ -87,6 +88,7 @@ class FieldNavigationConfig:
     row_estimate_frames: int = 30  # frames in the running estimate of the row's direction
     unknown_motion_frames: int = 3  # the same while nothing measures the robot's motion (a replayed video): the row as seen now
     orientation: OrientationConfig = field(default_factory=OrientationConfig)  # O_F around a row TSM did not choose
+    bend: BendConfig = field(default_factory=BendConfig)  # a row bending in view is steered on its tangent at the robot
 
 
 class Outcome(str, Enum):
@@ -120,6 +122,7 @@ class FieldStatus:
     row_line_heading_deg: float | None = None  # and turned left of it
     eor_along: float | None = None  # where this frame saw the row's end, along the row
     steer_saturated: bool = False  # the row follower's steering at its limit
+    row_curvature: float | None = None  # 1/m, the row bending in view (positive: left); None: straight or unseen
     help_needed: str | None = None  # the automation holds and asks the operator (a row lost)
     question: str | None = None  # the automation holds at a row's end for the operator's answer (continue or end)
 

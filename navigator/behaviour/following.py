@@ -10,13 +10,16 @@ from dataclasses import dataclass, field
 from navigator.behaviour.eor_vote import EorVote
 from navigator.behaviour.gaps import GapWatch
 from navigator.behaviour.row_line import RowLineEstimate, RowPrior, offset_from_line
+from navigator.behaviour.row_shape import BendStreak, RowShapeMemory
 from navigator.behaviour.switch.commands import hold_line_command
 from navigator.behaviour.views import GroundView, RowView, on_expected_line, tsm_or_tracked
 from navigator.behaviour.votes import RowsBeside, TurnVote
 from navigator.control.row_following import RowFollower
 from navigator.core.events import Event
 from navigator.core.geometry import Line2D, wrap_angle
+from navigator.perception.bend import is_bent, tangent_with_memory
 from navigator.perception.pipeline import Detection
+from navigator.perception.triangle_scan import RowLine
 from navigator.robot.protocols import CameraFrame, Pose2D, VelocityCommand
 
 
@@ -48,6 +51,9 @@ class RowFollowing:
         self.row_line = RowLineEstimate(c.row_estimate_frames, c.row_prior_frames, c.row_gate, c.row_heading_gate_deg)
         self.eor = EorVote(c.eor_window, c.eor_confirm, c.eor_tolerance, c.gap_margin, c.doubt_travel)
         self.gap = GapWatch(c.gap_travel)
+        self.shape = RowShapeMemory(c.bend)
+        self.rows_bend = False  # a row of this field was seen bending: its tangent is steered on from then on
+        self._bend_streak = BendStreak()
         self.turn_vote = self._new_turn_vote()
         self._gate_reported = False  # this row's "not taken" told once
         self.seen_in_row = False  # a row was taken in this row (the odometry's row end needs one)
@@ -63,6 +69,7 @@ class RowFollowing:
         self.beside.new_row()
         self.gap.reset()
         self.gap.new_frame()
+        self.shape.reset()
         self._gate_reported = False
         self.seen_in_row = False
 
@@ -79,6 +86,7 @@ class RowFollowing:
         if not along_row:
             self.eor.reset()
         self.gap.reset()
+        self.shape.reset()
 
     def _resume_prior(self, pose: Pose2D, line: Line2D | None) -> RowPrior:
         """The row line where the operator left the robot. Its direction is the robot's heading
@@ -130,6 +138,34 @@ class RowFollowing:
         if turn is not None:
             self.turn_vote.add(turn)
 
+    def _bend_line(self, pose: Pose2D, det: Detection | None, view: RowView) -> RowLine | None:
+        """On a row bending in view, the line to steer on: the row's tangent at the robot, not
+        TSM's chord (which lies inside the bend). The camera's cross-track estimate is then the
+        tangent's too. Once a row is seen bending one way on ``latch_frames`` frames running (a
+        frame's "bend" alone may be weeds or a row's end), its straighter stretches (between
+        bends) and the next rows are steered on their tangents too, wherever the remembered row
+        reaches the robot. None in a field of straight rows: the chord is steered on, as the paper."""
+        cfg = self.config.bend
+        if not cfg.enabled or det is None or det.mask is None or view.mask_line is None:
+            return None
+        bend = det.bend(view.mask_line, self.ground.k, self.ground.mount, cfg)
+        self._bend_streak.add(bend if is_bent(bend, cfg) else None)
+        self.rows_bend = self.rows_bend or self._bend_streak.frames >= cfg.latch_frames
+        if bend is None:
+            return None
+        memory = self.shape.in_robot_frame(pose)
+        self.shape.add(pose, bend)
+        if not self.rows_bend:
+            return None
+        tangent = tangent_with_memory(bend, memory, cfg)
+        line = self.ground.tangent_line(view, tangent) if tangent is not None else None
+        if line is None:
+            return None
+        st = self.status
+        st.row_curvature = bend.curvature
+        st.lateral_m, st.heading_error_deg = tangent.lateral_offset, math.degrees(tangent.heading_error)
+        return line
+
     def _rows_resume(self, det: Detection | None, view: RowView) -> bool:
         """Do rows go on beyond this frame's EOR line (a gap across several rows, not a headland)?"""
         if det is None or det.mask is None or view.eor_y is None:
@@ -152,11 +188,14 @@ class RowFollowing:
         if self.row_line.stale:
             self.follower.reacquire()
         view = st.view = self._view(pose, det, prior_line, events)
-        st.lateral_m = st.heading_error_deg = None
+        st.lateral_m = st.heading_error_deg = st.row_curvature = None
+        steer = None
         if view is not None:
             self.seen_in_row = True
             self._observe(pose, frame, det, view)
+            steer = self._bend_line(pose, det, view)
         else:
+            self._bend_streak.add(None)
             self.row_line.missed()
         st.votes = dict(self.turn_vote.votes)
         line = self.row_line.line()
@@ -175,7 +214,7 @@ class RowFollowing:
         verdict = self.eor.verdict(along, row_length)
         events.extend(verdict.events)
         st.eor_doubted = verdict.doubted
-        out = self.follower.update(view.line if view is not None else None, dt, c.doubt_speed if verdict.doubted else None)
+        out = self.follower.update(view.line if view is not None else None, dt, c.doubt_speed if verdict.doubted else None, steer)
         st.follow_status = out.status
         st.steer_saturated = abs(out.cmd.angular) >= self.follower.config.pid.limit - 1e-9
         if verdict.end is not None and verdict.end - along <= c.eor_trigger:

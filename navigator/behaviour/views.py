@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from navigator.control.row_following import RowFollower
 from navigator.core.geometry import (
@@ -46,6 +46,13 @@ class GroundView:
     def row_pose(self, view: RowView) -> RowPose | None:
         """The robot against the row in view (None: its line does not reach the ground)."""
         return row_pose_from_image_line(self.k.scaled(view.width, view.height), self.mount, view.line.top_x, view.line.bottom_x)
+
+    def tangent_line(self, view: RowView, tangent: RowPose) -> RowLine | None:
+        """The image line (the view's pixels) of a straight row with the robot at ``tangent``
+        against it: where the robot is against a bending row's tangent at the robot."""
+        k = self.k.scaled(view.width, view.height)
+        ends = image_line_from_row_pose(k, self.mount, tangent.heading_error, tangent.lateral_offset)
+        return None if ends is None else replace(view.line, top_x=ends[0], bottom_x=ends[1])
 
     def eor_distance(self, view: RowView) -> float | None:
         """Metres ahead of the robot centre to the row's end in view."""

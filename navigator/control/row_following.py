@@ -63,6 +63,7 @@ class RowFollower:
         """Forget the row (after a takeover or a manoeuvre): the next line starts afresh."""
         self.pid.reset()
         self._filtered: tuple[float, float] | None = None
+        self._bias: tuple[float, float] | None = None  # a bend's correction of the errors (see update)
         self._since_line = 0.0  # a fresh start holds (still), slows, then reports, like a lost row
         self._last = VelocityCommand.stop()
         self.rejected = 0
@@ -72,6 +73,7 @@ class RowFollower:
         """Judge the next line as a first one (by the acquisition limits), not against the tracked
         line: where that line went is unknown (no odometry, and the row not taken for a while)."""
         self._filtered = None
+        self._bias = None
         self.last_line = None
 
     @staticmethod
@@ -96,17 +98,39 @@ class RowFollower:
             return abs(dth) < math.radians(c.acquire_max_angle_deg) and abs(dl) < c.acquire_max_offset
         return abs(dth - self._filtered[0]) <= math.radians(c.max_jump_angle_deg) and abs(dl - self._filtered[1]) <= c.max_jump_offset
 
-    def update(self, line: RowLine | None, dt: float, speed: float | None = None) -> FollowOutput:
+    def _bend_bias(self, line: RowLine, steer: RowLine | None, fresh: bool) -> tuple[float, float] | None:
+        """The filtered difference between the line steered on and the row's line: none on a
+        straight row; on a bend, where the row's tangent at the robot lies against TSM's chord.
+        When the row straightens the difference fades out rather than stopping at once."""
+        a = self.config.filter
+        if steer is None:
+            if self._bias is None or fresh:
+                return None
+            faded = (a * self._bias[0], a * self._bias[1])
+            return faded if max(abs(faded[0]), abs(faded[1])) > 1e-4 else None
+        (sth, sl), (dth, dl) = self.image_error(steer, self.config), self.image_error(line, self.config)
+        if self._bias is None or fresh:
+            return sth - dth, sl - dl
+        return a * self._bias[0] + (1 - a) * (sth - dth), a * self._bias[1] + (1 - a) * (sl - dl)
+
+    def update(self, line: RowLine | None, dt: float, speed: float | None = None, steer: RowLine | None = None) -> FollowOutput:
+        """One frame: ``line`` is the row (TSM's chord, judged and tracked); ``steer``, where given,
+        the line to steer on instead (the row's tangent at the robot on a bend)."""
         c = self.config
         v = c.speed if speed is None else speed
         if line is not None and self.plausible(line):
             dth, dl = self.image_error(line, c)
-            if self._filtered is None or self._since_line > c.hold_s + c.slow_s:
+            fresh = self._filtered is None or self._since_line > c.hold_s + c.slow_s
+            if fresh:
                 self._filtered = (dth, dl)
             else:
                 a = c.filter
                 self._filtered = (a * self._filtered[0] + (1 - a) * dth, a * self._filtered[1] + (1 - a) * dl)
-            e = c.w_angle * self._filtered[0] + c.w_offset * self._filtered[1]
+            self._bias = self._bend_bias(line, steer, fresh)
+            if self._bias is None:
+                e = c.w_angle * self._filtered[0] + c.w_offset * self._filtered[1]
+            else:
+                e = c.w_angle * (self._filtered[0] + self._bias[0]) + c.w_offset * (self._filtered[1] + self._bias[1])
             w = -self.pid.update(e, dt)
             self._since_line = 0.0
             self.last_line = line

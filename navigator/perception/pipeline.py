@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from navigator.perception.bend import BendConfig, RowBend, row_bend
 from navigator.perception.end_of_row import EndOfRow, EorConfig, end_of_row, rows_beyond
 from navigator.perception.linescan import PreparedMask
 from navigator.perception.orientation import OrientationConfig, TurnDecision, turning_direction
@@ -125,6 +126,11 @@ class Detection:
         """The rows beside ``mask_line`` by their ground distance across it (``k``: the camera's intrinsics)."""
         mw, mh = self.mask_size
         return self._answer(("beside", mask_line), lambda: lateral_histogram(self.prepared, k.scaled(mw, mh), mount, mask_line))
+
+    def bend(self, mask_line: RowLine, k, mount, cfg: BendConfig) -> RowBend | None:
+        """The bend of the row on ``mask_line`` on the ground (``k``: the camera's intrinsics)."""
+        mw, mh = self.mask_size
+        return self._answer(("bend", mask_line, cfg), lambda: row_bend(self.prepared, k.scaled(mw, mh), mount, mask_line, cfg))
 
     def reentry(self, mask_line: RowLine, eor_y: float, side: str, depth, intrinsics) -> ReentryPoint:
         """The next row's re-entry point R beyond an EOR line (image pixels), in the mask's pixels."""
