@@ -170,3 +170,29 @@ def test_a_bending_row_is_followed_on_its_tangent_not_inside_its_bends():
     assert bent and not chord_bent
     assert np.median(tangent) < 1.5 < 2.0 < np.median(chord)
     assert np.percentile(tangent, 95) < 0.6 * np.percentile(chord, 95)
+
+
+def test_a_bend_is_counted_while_it_is_seen_one_way_running():
+    from navigator.behaviour.row_shape import BendStreak
+
+    left = row_bend(
+        row_mask(lambda x: 15.0 - np.sqrt(225.0 - np.asarray(x) ** 2)),
+        K,
+        MOUNT,
+        chord(lambda x: 15.0 - np.sqrt(225.0 - np.asarray(x) ** 2)),
+    )
+    right = row_bend(
+        row_mask(lambda x: np.sqrt(225.0 - np.asarray(x) ** 2) - 15.0),
+        K,
+        MOUNT,
+        chord(lambda x: np.sqrt(225.0 - np.asarray(x) ** 2) - 15.0),
+    )
+    assert left.curvature > 0 > right.curvature
+    streak = BendStreak()
+    for _ in range(3):
+        streak.add(left)
+    assert streak.frames == 3
+    streak.add(right)  # the other way: a new streak
+    assert streak.frames == 1
+    streak.add(None)  # a frame with no clear bend ends it
+    assert streak.frames == 0

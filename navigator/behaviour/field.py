@@ -177,7 +177,7 @@ class FieldNavigator:
         self.status = FieldStatus()
         self.beside = RowsBeside()
         self.following = RowFollowing(c, self.ground, self.follower, self.beside, self.status)
-        senses = Senses(self.ground, self.follower, self.similarity, c.switch.exit_speed)
+        senses = Senses(self.ground, self.follower, self.similarity, c.switch.exit_speed, self.following.bend_line)
         self.switching = SwitchSupervisor(c.switch, c.reentry_gate, c.row_prior_heading_gate_deg, senses)
         self.outcome: Outcome | None = None
         self.failure: str | None = None
@@ -359,6 +359,7 @@ class FieldNavigator:
         step = self.switching.step_frame(dt, pose, frame, det, view, self.row_start)
         events.extend(step.events)
         st.view, st.lateral_m, st.heading_error_deg, st.eor_distance = step.view, None, None, step.eor_distance
+        st.row_curvature = None  # the monitor watches the row from inside it only
         st.reentry_px = step.reentry_px or st.reentry_px
         if step.similarity is not None:
             st.similarity = step.similarity

@@ -138,19 +138,22 @@ class RowFollowing:
         if turn is not None:
             self.turn_vote.add(turn)
 
-    def _bend_line(self, pose: Pose2D, det: Detection | None, view: RowView) -> RowLine | None:
+    def bend_line(self, pose: Pose2D, det: Detection | None, view: RowView, judge: bool = True) -> RowLine | None:
         """On a row bending in view, the line to steer on: the row's tangent at the robot, not
         TSM's chord (which lies inside the bend). The camera's cross-track estimate is then the
         tangent's too. Once a row is seen bending one way on ``latch_frames`` frames running (a
         frame's "bend" alone may be weeds or a row's end), its straighter stretches (between
         bends) and the next rows are steered on their tangents too, wherever the remembered row
-        reaches the robot. None in a field of straight rows: the chord is steered on, as the paper."""
+        reaches the robot. None in a field of straight rows: the chord is steered on, as the paper.
+        ``judge``: False where the frame is not to count towards that (the row's last metres, seen
+        from a switch: a headland in view may look like a bend)."""
         cfg = self.config.bend
         if not cfg.enabled or det is None or det.mask is None or view.mask_line is None:
             return None
         bend = det.bend(view.mask_line, self.ground.k, self.ground.mount, cfg)
-        self._bend_streak.add(bend if is_bent(bend, cfg) else None)
-        self.rows_bend = self.rows_bend or self._bend_streak.frames >= cfg.latch_frames
+        if judge:
+            self._bend_streak.add(bend if is_bent(bend, cfg) else None)
+            self.rows_bend = self.rows_bend or self._bend_streak.frames >= cfg.latch_frames
         if bend is None:
             return None
         memory = self.shape.in_robot_frame(pose)
@@ -193,7 +196,7 @@ class RowFollowing:
         if view is not None:
             self.seen_in_row = True
             self._observe(pose, frame, det, view)
-            steer = self._bend_line(pose, det, view)
+            steer = self.bend_line(pose, det, view)
         else:
             self._bend_streak.add(None)
             self.row_line.missed()

@@ -47,8 +47,9 @@ class Senses:
     """What the switch supervisor looks with: the ground under the camera, the row follower
     (its tracked line and steering) and the similarity to the reference image."""
 
-    def __init__(self, ground: GroundView, follower: RowFollower, similarity, exit_speed: float) -> None:
+    def __init__(self, ground: GroundView, follower: RowFollower, similarity, exit_speed: float, bend_line=None) -> None:
         self.ground, self.follower, self.similarity, self.exit_speed = ground, follower, similarity, exit_speed
+        self.bend_line = bend_line  # (pose, det, view) -> the line to steer on in a bending row, or None (``RowFollowing``)
 
 
 class SwitchSupervisor:
@@ -154,7 +155,10 @@ class SwitchSupervisor:
             view = view if passes else None
         steer = None
         if needs.steer and det is not None and dt > 0:
-            fo = sn.follower.update(view.line if view else None, dt, sn.exit_speed)
+            # on the row being left (A, B) a bending row is steered on its tangent as inside it
+            on_row = sw.state in (RowSwitchState.A_EOR_DETECTED, RowSwitchState.B_EXIT_ROW)
+            bent = sn.bend_line(pose, det, view, judge=False) if on_row and view is not None and sn.bend_line is not None else None
+            fo = sn.follower.update(view.line if view else None, dt, sn.exit_speed, bent)
             steer = fo.cmd.angular if fo.status == "tracking" else None
         reentry = px = None
         if needs.reentry:
