@@ -359,7 +359,6 @@ class FieldNavigator:
         step = self.switching.step_frame(dt, pose, frame, det, view, self.row_start)
         events.extend(step.events)
         st.view, st.lateral_m, st.heading_error_deg, st.eor_distance = step.view, None, None, step.eor_distance
-        st.row_curvature = None  # the monitor watches the row from inside it only
         st.reentry_px = step.reentry_px or st.reentry_px
         if step.similarity is not None:
             st.similarity = step.similarity

@@ -138,20 +138,21 @@ class RowFollowing:
         if turn is not None:
             self.turn_vote.add(turn)
 
-    def bend_line(self, pose: Pose2D, det: Detection | None, view: RowView, judge: bool = True) -> RowLine | None:
+    def bend_line(self, pose: Pose2D, det: Detection | None, view: RowView, in_row: bool = True) -> RowLine | None:
         """On a row bending in view, the line to steer on: the row's tangent at the robot, not
         TSM's chord (which lies inside the bend). The camera's cross-track estimate is then the
         tangent's too. Once a row is seen bending one way on ``latch_frames`` frames running (a
         frame's "bend" alone may be weeds or a row's end), its straighter stretches (between
         bends) and the next rows are steered on their tangents too, wherever the remembered row
         reaches the robot. None in a field of straight rows: the chord is steered on, as the paper.
-        ``judge``: False where the frame is not to count towards that (the row's last metres, seen
-        from a switch: a headland in view may look like a bend)."""
+        ``in_row``: False for the row's last metres, seen from a switch: the frame neither counts
+        towards that (a headland in view may look like a bend) nor is reported (the deviation
+        monitor watches a row from inside it)."""
         cfg = self.config.bend
         if not cfg.enabled or det is None or det.mask is None or view.mask_line is None:
             return None
         bend = det.bend(view.mask_line, self.ground.k, self.ground.mount, cfg)
-        if judge:
+        if in_row:
             self._bend_streak.add(bend if is_bent(bend, cfg) else None)
             self.rows_bend = self.rows_bend or self._bend_streak.frames >= cfg.latch_frames
         if bend is None:
@@ -164,9 +165,10 @@ class RowFollowing:
         line = self.ground.tangent_line(view, tangent) if tangent is not None else None
         if line is None:
             return None
-        st = self.status
-        st.row_curvature = bend.curvature
-        st.lateral_m, st.heading_error_deg = tangent.lateral_offset, math.degrees(tangent.heading_error)
+        if in_row:
+            st = self.status
+            st.row_curvature = bend.curvature
+            st.lateral_m, st.heading_error_deg = tangent.lateral_offset, math.degrees(tangent.heading_error)
         return line
 
     def _rows_resume(self, det: Detection | None, view: RowView) -> bool:

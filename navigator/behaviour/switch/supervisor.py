@@ -157,7 +157,7 @@ class SwitchSupervisor:
         if needs.steer and det is not None and dt > 0:
             # on the row being left (A, B) a bending row is steered on its tangent as inside it
             on_row = sw.state in (RowSwitchState.A_EOR_DETECTED, RowSwitchState.B_EXIT_ROW)
-            bent = sn.bend_line(pose, det, view, judge=False) if on_row and view is not None and sn.bend_line is not None else None
+            bent = sn.bend_line(pose, det, view, in_row=False) if on_row and view is not None and sn.bend_line is not None else None
             fo = sn.follower.update(view.line if view else None, dt, sn.exit_speed, bent)
             steer = fo.cmd.angular if fo.status == "tracking" else None
         reentry = px = None
