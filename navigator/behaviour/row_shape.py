@@ -22,7 +22,7 @@ class RowShapeMemory:
         self._points = np.zeros((0, 2))
 
     def add(self, pose: Pose2D, bend: RowBend) -> None:
-        near = bend.near_points
+        near = bend.near_points(self.config.memory_near_m)
         if len(near) == 0:
             return
         step = max(1, len(near) // self.config.memory_per_frame)

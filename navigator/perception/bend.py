@@ -51,10 +51,9 @@ class RowBend:
     t: float  # the curvature over its standard error
     xy: np.ndarray  # (N, 2) the row's ground points fitted, robot frame (forward, left)
 
-    @property
-    def near_points(self) -> np.ndarray:
-        """The points of the row's nearest stretch (``memory_near_m``), the best resolved."""
-        return self.xy[self.xy[:, 0] <= self.span_m[0] + BendConfig.memory_near_m]
+    def near_points(self, length_m: float) -> np.ndarray:
+        """The points of the row's nearest ``length_m`` of ground, the best resolved."""
+        return self.xy[self.xy[:, 0] <= self.span_m[0] + length_m]
 
 
 def _fit(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | None:
