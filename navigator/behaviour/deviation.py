@@ -67,15 +67,17 @@ class DeviationMonitor:
         """Whether the robot has entered the row it follows: past its first ``settle_m``, and once
         on its line (within ``entered_lateral_m`` and ``entered_heading_deg``) or ``settle_max_m``
         into it. Until then the steering is still bringing it onto the row, and at a curved row's
-        start TSM's chord puts the row beside the robot."""
+        start TSM's chord puts the row beside the robot: on a bending row the robot has entered
+        once it is on the line of the row's tangent, which is known once the row's remembered
+        stretch reaches the robot, or ``settle_bend_max_m`` into it."""
         c = self.config
         if not s.in_row or s.along is None or s.along < c.settle_m:
             self._entered = False
             return False
-        if s.lateral_m is not None and s.heading_deg is not None:
+        if s.lateral_m is not None and s.heading_deg is not None and not s.chord_on_bend:
             on_line = abs(s.lateral_m) < c.entered_lateral_m and abs(s.heading_deg) < c.entered_heading_deg
             self._entered = self._entered or on_line
-        return self._entered or s.along >= c.settle_max_m
+        return self._entered or s.along >= (c.settle_bend_max_m if s.chord_on_bend else c.settle_max_m)
 
     def _off_row(self, s: DeviationSignals) -> list[Candidate]:
         """The robot off its row, or turned from it. Off by less than a takeover's distance and

@@ -49,6 +49,7 @@ class DeviationConfig:
     entered_lateral_m: float = 0.04  # ...and until it has been on the row's line (this near it...
     entered_heading_deg: float = 5.0  # ...and turned less than this from it)...
     settle_max_m: float = 1.5  # ...or this far into the row
+    settle_bend_max_m: float = 3.0  # ...but on a bending row, until its tangent is known (the chord is off the row), or this far
     raise_after_s: float = 0.3  # a cause held this long raises its alert
     wheel_raise_after_s: float = 0.15  # a wheel about to reach a row: sooner
     clear_after_s: float = 1.0  # gone this long, it clears
@@ -68,6 +69,7 @@ class DeviationSignals:
     plants_ahead: tuple[tuple[float, float], ...] = ()  # crop plants seen off the row line (forward, left m; robot frame)
     steering_saturated: bool = False
     row_spacing: float | None = None
+    chord_on_bend: bool = False  # the row bends, and its place is TSM's chord this step (its tangent not yet known): off by the bend
     support: float | None = None  # the row's support in the mask (0-1)
     eor_along: float | None = None  # where the row's end is seen, along the row (odometry frame)
     speed: float = 0.3  # m/s forward, commanded

@@ -177,7 +177,7 @@ class FieldNavigator:
         self.status = FieldStatus()
         self.beside = RowsBeside()
         self.following = RowFollowing(c, self.ground, self.follower, self.beside, self.status)
-        senses = Senses(self.ground, self.follower, self.similarity, c.switch.exit_speed, self.following.bend_line)
+        senses = Senses(self.ground, self.follower, self.similarity, c.switch.exit_speed, *self.following.steer_lines())
         self.switching = SwitchSupervisor(c.switch, c.reentry_gate, c.row_prior_heading_gate_deg, senses)
         self.outcome: Outcome | None = None
         self.failure: str | None = None
@@ -476,6 +476,7 @@ def deviation_signals(nav: FieldNavigator, t: float, det: Detection | None) -> D
         rows_seen=tuple(rows),
         steering_saturated=st.steer_saturated,
         row_spacing=nav.row_spacing,
+        chord_on_bend=nav.following.rows_bend and st.row_curvature is None and st.lateral_m is not None,
         support=support,
         eor_along=st.eor_along,
         speed=nav.config.follow.speed,

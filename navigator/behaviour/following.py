@@ -17,7 +17,7 @@ from navigator.behaviour.votes import RowsBeside, TurnVote
 from navigator.control.row_following import RowFollower
 from navigator.core.events import Event
 from navigator.core.geometry import Line2D, wrap_angle
-from navigator.perception.bend import is_bent, tangent_with_memory
+from navigator.perception.bend import is_bent, tangent_from_memory, tangent_with_memory
 from navigator.perception.pipeline import Detection
 from navigator.perception.triangle_scan import RowLine
 from navigator.robot.protocols import CameraFrame, Pose2D, VelocityCommand
@@ -155,21 +155,38 @@ class RowFollowing:
         if in_row:
             self._bend_streak.add(bend if is_bent(bend, cfg) else None)
             self.rows_bend = self.rows_bend or self._bend_streak.frames >= cfg.latch_frames
-        if bend is None:
-            return None
         memory = self.shape.in_robot_frame(pose)
-        self.shape.add(pose, bend)
+        if bend is not None:
+            self.shape.add(pose, bend)
         if not self.rows_bend:
             return None
-        tangent = tangent_with_memory(bend, memory, cfg)
+        found = (tangent_with_memory(bend, memory, cfg), bend.curvature) if bend is not None else (None, None)
+        tangent, curvature = found if found[0] is not None else tangent_from_memory(memory, cfg) or (None, None)
         line = self.ground.tangent_line(view, tangent) if tangent is not None else None
         if line is None:
             return None
         if in_row:
             st = self.status
-            st.row_curvature = bend.curvature
+            st.row_curvature = curvature
             st.lateral_m, st.heading_error_deg = tangent.lateral_offset, math.degrees(tangent.heading_error)
         return line
+
+    def steer_lines(self) -> tuple:
+        """What a switch steers on while on the row it leaves: ``bend_line`` and ``remembered_command``."""
+        return self.bend_line, self.remembered_command
+
+    def remembered_command(self, pose: Pose2D, v: float) -> VelocityCommand | None:
+        """With no row in view on a bending row (its end passing under the camera, a gap), the
+        drive along the row's remembered stretch (its tangent at the robot), not along the
+        straight row line: None where none is remembered, or the field's rows do not bend."""
+        cfg = self.config.bend
+        if not (cfg.enabled and self.rows_bend):
+            return None
+        found = tangent_from_memory(self.shape.in_robot_frame(pose), cfg)
+        if found is None:
+            return None
+        tangent, sc = found[0], self.config.switch
+        return hold_line_command(pose, pose.yaw - tangent.heading_error, tangent.lateral_offset, v, sc.heading_gain, sc.lateral_gain)
 
     def _rows_resume(self, det: Detection | None, view: RowView) -> bool:
         """Do rows go on beyond this frame's EOR line (a gap across several rows, not a headland)?"""
@@ -257,5 +274,8 @@ class RowFollowing:
         return FollowStep(VelocityCommand.stop(), events, lost=lost)
 
     def _hold(self, pose: Pose2D, line: Line2D, v: float) -> VelocityCommand:
+        remembered = self.remembered_command(pose, v)
+        if remembered is not None:
+            return remembered
         sc = self.config.switch
         return hold_line_command(pose, line.heading, line.lateral(pose), v, sc.heading_gain, sc.lateral_gain)

@@ -38,6 +38,7 @@ class BendConfig:
     memory_behind_m: float = 0.8  # ...until they lie this far behind the robot centre
     memory_reach_m: float = 0.3  # the remembered row is used once it reaches this near the robot
     memory_min_points: int = 60
+    memory_ahead_m: float = 0.6  # with no bend in this frame, the remembered row alone is steered on while it reaches this far ahead
 
 
 @dataclass(frozen=True, eq=False)
@@ -142,6 +143,24 @@ def tangent_with_memory(bend: RowBend, memory: np.ndarray | None, cfg: BendConfi
         return None
     heading = math.atan(float(coef[1]))
     return RowPose(-heading, -float(coef[0]) * math.cos(heading))
+
+
+def tangent_from_memory(memory: np.ndarray | None, cfg: BendConfig = BendConfig()) -> tuple[RowPose, float] | None:
+    """The robot against the row's tangent at the robot, and the row's curvature there, from the
+    remembered stretch alone: where this frame shows no bend to fit (the row's end in view, or
+    past the view's bottom edge, a frame of weeds), the row the robot drives over is still the
+    one it saw. None unless the stretch reaches the robot and ``memory_ahead_m`` beyond it."""
+    if memory is None or len(memory) < cfg.memory_min_points:
+        return None
+    x, y = memory[:, 0], memory[:, 1]
+    if float(x.min()) > cfg.memory_reach_m or float(x.max()) < cfg.memory_ahead_m:
+        return None
+    fit = _fit(x, y)
+    if fit is None:
+        return None
+    a, b, c = fit[0]
+    heading = math.atan(float(b))
+    return RowPose(-heading, -float(a) * math.cos(heading)), float(2 * c)
 
 
 def is_bent(bend: RowBend | None, cfg: BendConfig = BendConfig()) -> bool:

@@ -146,9 +146,12 @@ class RowSwitcher:
         return VelocityCommand(v, max(-0.5, min(0.5, self.config.heading_gain * err)))
 
     def follow_or_hold(self, inp: SwitchInput, v: float) -> VelocityCommand:
-        """Follow the row in view where the follower tracks it, else hold the row's line."""
+        """Follow the row in view where the follower tracks it, else its remembered stretch (a
+        bending row), else hold the row's line."""
         if inp.steer is not None and inp.row_found:
             return VelocityCommand(v, inp.steer)
+        if inp.remembered is not None:
+            return VelocityCommand(v, inp.remembered)
         return self.hold_line(inp.pose, self.plan.row_heading, 0.0, v)
 
     def enter(self, state: RowSwitchState, pose: Pose2D) -> None:

@@ -78,6 +78,7 @@ class SwitchInput:
     steer: float | None = None  # ω the row follower proposes, when it tracks a row
     reentry: tuple[float, float] | None = None  # R of this frame in the odometry frame (state A)
     similarity: float | None = None  # this frame's score against the reference (state B)
+    remembered: float | None = None  # ω along a bending row's remembered stretch where no row is tracked in view (A, B)
 
 
 @dataclass(frozen=True)

@@ -47,9 +47,10 @@ class Senses:
     """What the switch supervisor looks with: the ground under the camera, the row follower
     (its tracked line and steering) and the similarity to the reference image."""
 
-    def __init__(self, ground: GroundView, follower: RowFollower, similarity, exit_speed: float, bend_line=None) -> None:
+    def __init__(self, ground: GroundView, follower: RowFollower, similarity, exit_speed: float, bend_line=None, remembered=None) -> None:
         self.ground, self.follower, self.similarity, self.exit_speed = ground, follower, similarity, exit_speed
         self.bend_line = bend_line  # (pose, det, view) -> the line to steer on in a bending row, or None (``RowFollowing``)
+        self.remembered = remembered  # (pose, v) -> the drive along a bending row's remembered stretch, or None
 
 
 class SwitchSupervisor:
@@ -153,13 +154,16 @@ class SwitchSupervisor:
             if note is not None:
                 events.append(note)
             view = view if passes else None
-        steer = None
+        steer = remembered = None
+        # on the row being left (A, B) a bending row is steered on its tangent as inside it, and out of view on its remembered stretch
+        on_row = sw.state in (RowSwitchState.A_EOR_DETECTED, RowSwitchState.B_EXIT_ROW)
         if needs.steer and det is not None and dt > 0:
-            # on the row being left (A, B) a bending row is steered on its tangent as inside it
-            on_row = sw.state in (RowSwitchState.A_EOR_DETECTED, RowSwitchState.B_EXIT_ROW)
             bent = sn.bend_line(pose, det, view, in_row=False) if on_row and view is not None and sn.bend_line is not None else None
             fo = sn.follower.update(view.line if view else None, dt, sn.exit_speed, bent)
             steer = fo.cmd.angular if fo.status == "tracking" else None
+        if steer is None and on_row and dt > 0 and sn.remembered is not None:
+            held = sn.remembered(pose, sn.exit_speed)
+            remembered = held.angular if held is not None else None
         reentry = px = None
         if needs.reentry:
             reentry, px = reentry_in_odometry(sn.ground, pose, frame, det, view, sw.plan.side)
@@ -175,7 +179,7 @@ class SwitchSupervisor:
             seen = sn.ground.row_pose(view)
             if seen is not None:
                 self.look_at_next_row(seen)
-        result = self.step(SwitchInput(dt, pose, view is not None, steer, reentry, sim))
+        result = self.step(SwitchInput(dt, pose, view is not None, steer, reentry, sim, remembered))
         return SwitchStep(result, view, px, sim, eor_distance, events)
 
     def step(self, inp: SwitchInput) -> SwitchResult:
