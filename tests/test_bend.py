@@ -11,7 +11,7 @@ import pytest
 from navigator.behaviour.row_shape import RowShapeMemory
 from navigator.control.row_following import RowFollower
 from navigator.core.geometry import CameraMount, row_pose_from_image_line
-from navigator.perception.bend import BendConfig, is_bent, row_bend, tangent_with_memory
+from navigator.perception.bend import BendConfig, is_bent, row_bend, tangent_from_memory, tangent_with_memory
 from navigator.perception.triangle_scan import RowLine
 from navigator.robot.protocols import Pose2D
 from navigator.robot.sim.render import default_intrinsics
@@ -102,6 +102,35 @@ def test_the_remembered_stretch_puts_the_robot_on_a_row_that_bends_back_and_fort
     assert tangent_with_memory(bend, short) is None
 
 
+def test_out_of_view_the_remembered_stretch_alone_puts_the_robot_on_its_row():
+    """A row's end under the camera: no frame to fit, the stretch the camera saw still lies ahead."""
+    row = sine(shift=0.03)  # the row 3 cm left of the robot
+    x = np.linspace(-0.8, 1.2, 60)
+    truth = -math.atan((row(1e-4) - row(-1e-4)) / 2e-4)
+    found = tangent_from_memory(np.stack([x, row(x)], axis=1))
+    assert found is not None
+    tangent, curvature = found
+    assert tangent.lateral_offset == pytest.approx(-0.03, abs=0.005)
+    assert math.degrees(tangent.heading_error - truth) == pytest.approx(0.0, abs=1.0)
+    assert curvature == pytest.approx(float(np.gradient(np.gradient(row(x), x), x)[30]), abs=0.02)
+    assert tangent_from_memory(None) is None
+    behind = x < 0.3  # the stretch ends before it reaches memory_ahead_m
+    assert tangent_from_memory(np.stack([x[behind], row(x[behind])], axis=1)) is None
+    ahead = x > 0.5  # it does not reach the robot yet
+    assert tangent_from_memory(np.stack([x[ahead], row(x[ahead])], axis=1)) is None
+
+
+def test_leaving_a_bending_row_the_switch_drives_along_what_it_remembers():
+    from navigator.behaviour.switch.machine import RowSwitcher
+    from navigator.behaviour.switch.plan import SwitchInput
+    from tests.helpers.switching import plan
+
+    sw, pose = RowSwitcher(plan()), Pose2D(5.0, 0.0, 0.0)
+    assert sw.follow_or_hold(SwitchInput(0.1, pose, True, 0.2, remembered=-0.1), 0.2).angular == 0.2  # the row in view
+    assert sw.follow_or_hold(SwitchInput(0.1, pose, False, None, remembered=-0.1), 0.2).angular == -0.1  # out of view
+    assert sw.follow_or_hold(SwitchInput(0.1, pose, False, None), 0.2).angular == pytest.approx(0.0)  # straight rows: the row line
+
+
 def test_row_memory_follows_the_robot_and_forgets_what_it_passed():
     row = sine()
     bend = row_bend(row_mask(row), K, MOUNT, chord(row))
@@ -170,6 +199,31 @@ def test_a_bending_row_is_followed_on_its_tangent_not_inside_its_bends():
     assert bent and not chord_bent
     assert np.median(tangent) < 1.5 < 2.0 < np.median(chord)
     assert np.percentile(tangent, 95) < 0.6 * np.percentile(chord, 95)
+
+
+def test_a_bending_rows_end_is_left_along_the_row_not_straight_on():
+    """curved, seed 5, S2: the first row bends right over its last metres, which pass out of
+    the camera's view while the switch leaves the row (states A and B). Driven straight on along
+    the row line the robot ended 5.6 cm off its row, and a wheel came within a plant's reach of a
+    plant beside it (a warning); along the remembered stretch it stays on the row."""
+    from navigator.core.messages import Behaviour, Mode, RowSwitchState, Start
+    from navigator.runtime.session import sim_session
+
+    s = sim_session("curved", 5, "S2")
+    nav, world, field, leaving = s.navigator, s.world, s.world.field, []
+
+    def sample(state) -> bool:
+        st = nav.automation.status
+        if st.behaviour is Behaviour.ROW_SWITCHING and st.fsm_state in (RowSwitchState.A_EOR_DETECTED, RowSwitchState.B_EXIT_ROW):
+            p = world.robot.pose
+            if not field.in_headland(p.x):
+                leaving.append(100 * abs(p.y - float(field.row_y(int(field.nearest_row(p.x, p.y)), p.x))))
+        return state.mode in (Mode.DONE, Mode.FAULT, Mode.PAUSED) or state.t > 39.0
+
+    nav.submit(Start(source="test"))
+    nav.run_lockstep(40.0, sample)
+    assert nav.automation.following.rows_bend
+    assert len(leaving) > 30 and max(leaving) < 2.5
 
 
 def test_a_bend_is_counted_while_it_is_seen_one_way_running():

@@ -5,6 +5,7 @@ disturbances, and a trial's alert figures."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import pytest
 
@@ -159,6 +160,26 @@ def test_a_row_is_watched_once_the_robot_has_entered_it():
     entered = run(DeviationMonitor(), lambda t: entering(t, converged_at=0.5), 2.0)
     assert (AlertKind.WHEEL_ON_ROW, Severity.TAKEOVER_REQUEST) in kinds(entered)
     assert entered[0][0] < 1.5
+
+
+def test_a_bending_row_is_entered_on_its_tangent_not_on_the_chord():
+    """curved, seed 2: at a row's start, before the row's remembered stretch reaches the robot,
+    its place is TSM's chord, which swung from 10 cm right to 6 cm left of the robot while it
+    truly ran within 1 cm of its row. On the chord of a bending row the robot is never taken for
+    entered; it is once on the tangent's line, or ``settle_bend_max_m`` into the row."""
+
+    def entering(t, tangent_from=None):
+        on_tangent = tangent_from is not None and t >= tangent_from
+        lat, hd = (0.0, 1.0) if on_tangent or int(t * 10) % 4 == 0 else (-0.136, 8.5)  # the chord: on the line on some frames
+        return row(t, along=0.4 + 0.3 * t, lateral_m=lat, heading_deg=hd, rows_seen=((lat, hd),), chord_on_bend=not on_tangent)
+
+    assert run(DeviationMonitor(), entering, (C.settle_bend_max_m - 0.4) / 0.3 - 0.2) == []
+    late = run(DeviationMonitor(), entering, (C.settle_bend_max_m - 0.4) / 0.3 + 1.0)
+    assert late and late[0][0] >= (C.settle_bend_max_m - 0.4) / 0.3 - 0.1
+    seen = run(DeviationMonitor(), lambda t: entering(t, tangent_from=2.0) if t < 3.0 else row(t, lateral_m=-0.136, heading_deg=8.5), 4.0)
+    assert seen and 3.0 <= seen[0][0] < 3.6  # entered on the tangent: the same offset after it is watched
+    straight = run(DeviationMonitor(), lambda t: replace(entering(t), chord_on_bend=False), 2.0)
+    assert straight and straight[0][0] < 1.5  # a straight row's chord is its line: entered on the first frame on it
 
 
 def test_a_row_seen_nearer_the_followed_one_than_half_the_spacing_is_the_followed_row():
