@@ -144,7 +144,8 @@ class RowFollowing:
         tangent's too. Once a row is seen bending one way on ``latch_frames`` frames running (a
         frame's "bend" alone may be weeds or a row's end), its straighter stretches (between
         bends) and the next rows are steered on their tangents too, wherever the remembered row
-        reaches the robot. None in a field of straight rows: the chord is steered on, as the paper.
+        reaches the robot; where this frame gives no bend to fit, the remembered stretch alone.
+        None in a field of straight rows: the chord is steered on, as the paper.
         ``in_row``: False for the row's last metres, seen from a switch: the frame neither counts
         towards that (a headland in view may look like a bend) nor is reported (the deviation
         monitor watches a row from inside it)."""
@@ -160,8 +161,10 @@ class RowFollowing:
             self.shape.add(pose, bend)
         if not self.rows_bend:
             return None
-        found = (tangent_with_memory(bend, memory, cfg), bend.curvature) if bend is not None else (None, None)
-        tangent, curvature = found if found[0] is not None else tangent_from_memory(memory, cfg) or (None, None)
+        tangent = tangent_with_memory(bend, memory, cfg) if bend is not None else None
+        curvature = bend.curvature if tangent is not None else None
+        if tangent is None:  # no bend to fit in this frame (the row's end in view): the remembered stretch alone
+            tangent, curvature = tangent_from_memory(memory, cfg) or (None, None)
         line = self.ground.tangent_line(view, tangent) if tangent is not None else None
         if line is None:
             return None
