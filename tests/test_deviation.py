@@ -213,7 +213,29 @@ def test_a_sideslip_while_no_row_is_in_view_carries_the_straddled_row_to_the_whe
     assert run(DeviationMonitor(), lambda t: leaving(t, 0.03), 4.0) == []  # slower than the camera's noise
     assert run(DeviationMonitor(), lambda t: leaving(t, None), 4.0) == []
     late = run(DeviationMonitor(), lambda t: leaving(t, -0.13 if t > 0.5 + C.unseen_track_s else 0.0), 6.0)
-    assert late == []  # the row not seen for longer than it is carried: forgotten
+    assert not any(ch.kind is AlertKind.WHEEL_ON_ROW for _, ch in late)  # the row not seen for longer than it is carried: forgotten
+    assert kinds(late) == [(AlertKind.SLIP, Severity.WARNING)]  # (the slide itself is a sideslip)
+
+
+def test_the_plants_sliding_across_are_a_sideslip_even_before_the_row_is_entered():
+    """A slope pushes the robot left at 12 cm/s in a row begun in a gap (not yet entered: no row
+    line seen): the plants in view slide right, which the wheels do not count. A warning once it has
+    held ``raise_after_s``, cleared when the slide stops; the camera's noise, the row's first
+    ``settle_m`` and a switch (not in a row) raise nothing."""
+
+    def gap(t: float, sideways: float, **kw) -> DeviationSignals:
+        kw = {"along": 0.6 + 0.15 * t, **kw}
+        return row(t, lateral_m=None, heading_deg=None, rows_seen=(), ground_sideways=sideways, **kw)
+
+    slid = run(DeviationMonitor(), lambda t: gap(t, -0.12 if 1.0 <= t < 2.0 else 0.0), 4.0)
+    slip = [(t, ch) for t, ch in slid if ch.kind is AlertKind.SLIP]
+    assert [ch.severity for _, ch in slip] == [Severity.WARNING, None]
+    assert slip[0][0] == pytest.approx(1.0 + C.raise_after_s, abs=0.11)
+    assert "slides left at 12 cm/s" in slip[0][1].cause
+    assert slip[1][0] == pytest.approx(2.0 + C.clear_after_s, abs=0.15)
+    assert run(DeviationMonitor(), lambda t: gap(t, 0.05), 3.0) == []  # slower than a push: the camera's noise
+    assert run(DeviationMonitor(), lambda t: gap(t, 0.12, along=0.2 + 0.05 * t), 3.0) == []  # still entering the row
+    assert run(DeviationMonitor(), lambda t: gap(t, 0.12, in_row=False), 3.0) == []  # switching: the turn moves the view
 
 
 def test_camera_noise_on_the_row_is_no_drift():

@@ -7,7 +7,8 @@ what a real robot knows, never the simulator's truth:
 - the row's support in the mask;
 - the wheels' tracks, predicted from the row seen ahead, crossing it, or reaching a crop plant
   seen off the row line (``navigator.behaviour.plant_map``: a stretch sown off its line);
-- commanded against odometry motion (stuck), and odometry's turning against the IMU's (slip);
+- commanded against odometry motion (stuck), odometry's turning against the IMU's, and the
+  plants in view passing slower than odometry counts or sliding across (slip, sideslip);
 - a row lost, and the row-end and switch checks, raised elsewhere as alerts of their kind.
 
 Each signal is a candidate alert (kind, severity, cause in words); one held for ``raise_after_s``
@@ -60,7 +61,7 @@ class DeviationMonitor:
         else:
             self._last_lateral, self._sat_since = None, None
             self.wheels.forget_heading()
-        out += self._stuck(s) + self._slip(s)
+        out += self._stuck(s) + self._slip(s) + self._sideslip(s)
         return out
 
     def _settled(self, s: DeviationSignals) -> bool:
@@ -153,6 +154,19 @@ class DeviationMonitor:
                 cause = f"the wheels count {counted:.2f} m/s, the row passes the camera at {seen:.2f} m/s: the wheels slip"
                 out.append(Candidate(AlertKind.SLIP, Severity.WARNING, cause))
         return out
+
+    def _sideslip(self, s: DeviationSignals) -> list[Candidate]:
+        """The plants in view sliding across: the robot slides sideways (a slope, wet soil), which
+        its wheels do not count. Watched past a row's first ``settle_m``, before the robot has
+        entered the row too: a row begun in a gap is not settled, yet a slope pushes the robot into
+        its plants just the same."""
+        c, rate = self.config, s.ground_sideways
+        if not s.motion_known or not s.in_row or s.along is None or s.along < c.settle_m or rate is None:
+            return []
+        if abs(rate) < c.sideslip_warn_rate:
+            return []
+        cause = f"the robot slides {side(-rate)} at {100 * abs(rate):.0f} cm/s (the plants in view move across; the wheels do not count it)"
+        return [Candidate(AlertKind.SLIP, Severity.WARNING, cause)]
 
     # -- raising and clearing ----------------------------------------------------------------------------
     def update(self, s: DeviationSignals, extra: list[Candidate] | None = None) -> list[AlertChange]:

@@ -35,6 +35,7 @@ class DeviationConfig:
     plants: PlantMapConfig = field(default_factory=PlantMapConfig)  # which plants off the row line are crop plants
     drift_min_rate: float = 0.12  # m/s: the straddled row moving across faster than the camera's noise makes it seem to
     sideways_min_rate: float = 0.06  # m/s: the plants in view sliding across this fast (a sideslip odometry does not count)
+    sideslip_warn_rate: float = 0.08  # m/s: the plants in view sliding across this fast in a row, even before it is entered: a warning
     unseen_track_s: float = 3.0  # s the straddled row is carried on by that slide while no row is in view
     drift_step_m: float = 0.05  # the straddled row moving more between frames is another line (a 30 cm push in 1 s moves it 3 cm a frame)
     drift_t: float = 3.0  # ...and by this many standard errors of the fitted rate (a steady drift, not the jitter)
