@@ -12,7 +12,8 @@ when a warning or a takeover request comes before its first damaged plant, its l
 between them. Cases that damage nothing are counted apart (harmless). Targets: >= 95 % caught,
 median lead >= 1 s.
 clean: undisturbed runs with the monitor acting: takeover requests (target 0) and warnings per
-10 km driven (target <= 1).
+10 km driven (target <= 1), and the fastest the plants in view slid across in a row (the
+sideslip check's margin).
 loop: each field with disturbances and the simulated operator (--operator auto): coverage 100 %
 and damage_unalerted 0.
 """
@@ -141,6 +142,7 @@ def run_clean(case: dict) -> dict:
     cv2.setNumThreads(1)
     s = sim_session(FIELDS[case["field"]], case["seed"], case["corner"])
     nav, world = s.navigator, s.world
+    peak = watch_sideslip(nav.watch.board.monitor)
     nav.submit(Start(source="bench"))
     cfg = world.field.config
     final = nav.run_lockstep(
@@ -161,8 +163,23 @@ def run_clean(case: dict) -> dict:
             if r.alert.severity.value == "takeover_request" or any(h.get("severity") == "takeover_request" for h in r.history)
         ),
         "notices": sum(1 for r in recs if r.alert.severity.value == "notice"),
+        "sideslip_peak_m_s": round(peak[0], 3),
         "alerts": [(round(r.alert.t, 1), r.alert.kind.value, r.alert.severity.value, r.alert.cause) for r in listed_alerts(recs)],
     }
+
+
+def watch_sideslip(monitor) -> list[float]:
+    """The fastest the plants in view slid across while the robot followed a row past its first
+    ``settle_m`` (where the sideslip check watches), kept in the returned one-item list."""
+    peak, update = [0.0], monitor.update
+
+    def watched(s, extra=None):
+        if s.in_row and s.along is not None and s.along >= monitor.config.settle_m and s.ground_sideways is not None:
+            peak[0] = max(peak[0], abs(s.ground_sideways))
+        return update(s, extra)
+
+    monitor.update = watched
+    return peak
 
 
 def listed_alerts(recs: list) -> list:
@@ -235,6 +252,7 @@ def main() -> int:
             "notices": sum(r["notices"] for r in rows),
             "all_done": all(r["outcome"] == "done" for r in rows),
             "crop_damage": sum(r["crop_damage"] for r in rows),
+            "sideslip_peak_m_s": max((r["sideslip_peak_m_s"] for r in rows), default=None),
             "seeds": seeds,
             "fields": fields,
         }
