@@ -11,8 +11,10 @@ per 512x512 frame (segmentation + scans, decoded image in memory), and TSM alone
 512x512 label masks. Tramlines: each frame again with a bare strip of one or two spacings let in
 beside its central row and the rows beyond kept (``paste_tramline``, seeded by the frame's
 index); O_F must say ``none`` on every one (a field edge there is a false one). ``--compare``:
-the speed of ``--weights`` and of OLD side by side in this run (alternating frame by frame, at 1
-and at 2 threads), so that load on the machine weighs on both alike.
+the speed of ``--weights`` and of OLD side by side in this run, at 1 and at 2 threads, taking
+turns in blocks of ``BLOCK`` frames, so that load on the machine weighs on both alike while each
+runs warm, one frame after another, as ``rownav detect`` runs it (taking turns frame by frame,
+each model finds the other's weights in the caches: also reported, as ``frame_by_frame``).
 """
 
 from __future__ import annotations
@@ -133,21 +135,27 @@ def main() -> int:
     return emit_report(report, args.json)
 
 
+BLOCK = 20  # frames a model runs in a row in --compare
+
+
 def compare_speed(weights: str | None, old: str, images: list[Path]) -> dict:
-    """Median ms per 512x512 frame end to end of each model, frame by frame in turn."""
+    """Median ms per 512x512 frame end to end of each model, in turns of ``BLOCK`` frames, and
+    taking turns frame by frame."""
     frames = [cv2.resize(read_image(p), (512, 512)) for p in images]
     out = {}
     for threads in (1, 2):
         dets = {"new": Detector(weights=weights, threads=threads), "old": Detector(weights=old, threads=threads)}
-        lat: dict[str, list[float]] = {"new": [], "old": []}
-        for _ in range(2):
-            for rgb in frames:
-                for name, d in dets.items():
-                    t0 = time.perf_counter()
-                    d(rgb)
-                    lat[name].append((time.perf_counter() - t0) * 1000)
-        new_ms, old_ms = float(np.median(lat["new"])), float(np.median(lat["old"]))
-        out[f"threads_{threads}"] = {"new_ms": round(new_ms, 2), "old_ms": round(old_ms, 2), "speedup": round(old_ms / new_ms, 2)}
+        for key, block in (("", BLOCK), ("frame_by_frame_", 1)):
+            lat: dict[str, list[float]] = {"new": [], "old": []}
+            for _ in range(2):
+                for start in range(0, len(frames), block):
+                    for name, d in dets.items():
+                        for rgb in frames[start : start + block]:
+                            t0 = time.perf_counter()
+                            d(rgb)
+                            lat[name].append((time.perf_counter() - t0) * 1000)
+            new_ms, old_ms = float(np.median(lat["new"])), float(np.median(lat["old"]))
+            out[f"{key}threads_{threads}"] = {"new_ms": round(new_ms, 2), "old_ms": round(old_ms, 2), "speedup": round(old_ms / new_ms, 2)}
     return out
 
 

@@ -150,7 +150,9 @@ def add_parser(sub) -> None:
     d = sub.add_parser(formatter_class=Help, name="detect", help="central crop row, EOR and turning direction of RGB images -> CSV")
     d.add_argument("paths", nargs="+", metavar="PATH", help="image files or folders of images")
     d.add_argument("--out", required=True, metavar="FILE.csv", help="the CSV to write (one row per image)")
-    d.add_argument("--weights", default=None, help="ONNX weights (default: the committed model, or $ROWNAV_WEIGHTS)")
+    d.add_argument(
+        "--weights", default=None, help="ONNX weights (default: $ROWNAV_WEIGHTS, else the float network; INT8: rownet-int8.onnx)"
+    )
     d.add_argument("--threads", type=int, default=None, help="CPU threads for the network (default: up to 2)")
     d.add_argument("--overlays", metavar="DIR", help="also write a picture of each result (mask, row line, EOR) there")
     _add_tsm_profile(d)

@@ -93,8 +93,11 @@ def outermost_row(sums: np.ndarray, rel: float) -> tuple[int, int, int] | None:
     return lo, i, hi
 
 
-def beyond_is_verge(rgb: np.ndarray, mask_shape: tuple[int, int], line: RowLine, p: np.ndarray, side: str, cfg: VergeConfig) -> bool:
-    """Is the image region beyond the line A->p (towards the ``side`` border) mostly vegetation?"""
+def beyond_is_verge(
+    rgb: np.ndarray, mask_shape: tuple[int, int], line: RowLine, p: np.ndarray, side: str, cfg: VergeConfig, veg: dict | None = None
+) -> bool:
+    """Is the image region beyond the line A->p (towards the ``side`` border) mostly vegetation?
+    ``veg``: a dict kept for one frame, in which the frame's vegetation is worked out once."""
     Hm, Wm = mask_shape
     H, W = rgb.shape[:2]
     sx, sy = W / Wm, H / Hm
@@ -114,8 +117,10 @@ def beyond_is_verge(rgb: np.ndarray, mask_shape: tuple[int, int], line: RowLine,
     n = int(region.sum())
     if n == 0 or n < cfg.min_region * rows_ok.sum() * small.shape[1]:
         return False
-    veg = vegetation(small, cfg.exg)
-    return float(veg[region].mean()) >= cfg.min_vegetation
+    cached = veg if veg is not None else {}
+    if "small" not in cached:
+        cached["small"] = vegetation(small, cfg.exg)
+    return float(cached["small"][region].mean()) >= cfg.min_vegetation
 
 
 def turning_direction(
@@ -131,12 +136,12 @@ def turning_direction(
         # row counts, and the central row goes with all of its own pixels, not just a straight band
         m, scale = (m.astype(np.float32) * scale >= cfg.row_level).astype(np.float32), 1.0
         m = without_central_row(m, line, row_level=0.5)  # runs of the 0/1 mask's ones
-    peaks, sweeps = [], []
+    peaks, sweeps, veg = [], [], {}
     for side in ("left", "right"):
-        pts, sums = side_sweep(m, line, side, cfg.exclusion_deg, scale)
+        pts, sums = side_sweep(m, line, side, cfg.exclusion_deg, scale, blanked=cfg.row_level is not None)
         if rgb is not None and cfg.verge.enabled and sums.size:
             hill = outermost_row(sums, cfg.verge.peak_rel)
-            if hill is not None and beyond_is_verge(rgb, m.shape, line, pts[hill[1]], side, cfg.verge):
+            if hill is not None and beyond_is_verge(rgb, m.shape, line, pts[hill[1]], side, cfg.verge, veg):
                 sums = sums.copy()
                 sums[: hill[2] + 1] = 0.0  # the verge boundary and anything beyond it
         peaks.append(float(sums.max()) if sums.size else 0.0)

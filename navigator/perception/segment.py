@@ -7,6 +7,7 @@ than eager PyTorch here); the PyTorch checkpoint beside it is for training and f
 from __future__ import annotations
 
 import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -14,7 +15,11 @@ import cv2
 import numpy as np
 
 WEIGHTS_DIR = Path(__file__).parent / "weights"
+# the network every command runs unless told otherwise (--weights, ROWNAV_WEIGHTS): the float one,
+# what `rownav train` makes
 DEFAULT_ONNX = WEIGHTS_DIR / "rownet.onnx"
+# DEFAULT_ONNX in INT8, made by scripts/quantize_model.py: selectable, not the default (docs/MODEL.md)
+INT8_ONNX = WEIGHTS_DIR / "rownet-int8.onnx"
 INPUT_SIZE = 256
 # ONNX metadata property: "off" for a network trained to run in one pass (a distilled student that
 # learnt its teacher's mirror average, ``rownav train --distil``)
@@ -48,46 +53,67 @@ class RowSegmenter:
         path = Path(onnx_path or os.environ.get("ROWNAV_WEIGHTS", DEFAULT_ONNX))
         if not path.exists():
             raise ModelError(f"segmentation weights not found at {path}; train them with `rownav train`")
-        import onnxruntime as ort
-
-        opts = ort.SessionOptions()
-        opts.intra_op_num_threads = threads or min(2, os.cpu_count() or 1)
-        opts.inter_op_num_threads = 1
-        opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
-        opts.log_severity_level = 3
-        # no busy-waiting of ORT's threads after each run: the scans, the simulator and the
-        # server share these two cores
-        opts.add_session_config_entry("session.intra_op.allow_spinning", "0")
-        try:
-            self._session = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
-        except Exception as exc:  # noqa: BLE001 - any ORT load failure is a bad weights file
-            raise ModelError(f"cannot load segmentation weights {path}: {exc}") from exc
+        threads = threads or min(2, os.cpu_count() or 1)
+        self._session = open_session(path, threads)
         shape = self._session.get_inputs()[0].shape
         self.input_size = int(shape[2]) if isinstance(shape[2], int) else INPUT_SIZE
         self._batched = not isinstance(shape[0], int) or shape[0] != 1
         meta = self._session.get_modelmeta().custom_metadata_map
         self.flip = meta.get(SINGLE_PASS_KEY) != "off" if flip is None else flip
+        self._mirror_worker: ThreadPoolExecutor | None = None
+        if self.flip and threads >= 2:
+            # the frame and its mirror image each on a thread of their own, start to end: a small
+            # network's layers are too short to share between threads without waiting on each other
+            self._session = open_session(path, threads // 2)
+            self._mirror_worker = ThreadPoolExecutor(1, thread_name_prefix="rownet-mirror")
         self.path = path
         self(np.zeros((self.input_size, self.input_size, 3), np.uint8))  # warm-up: first runs are slow
 
-    def preprocess(self, rgb: np.ndarray) -> np.ndarray:
+    def preprocess(self, rgb: np.ndarray, mirrored: bool = False) -> np.ndarray:
+        """The network's input batch: the frame at its input size, scaled to [0, 1], and with
+        ``mirrored`` its mirror image after it (flipped in uint8, a quarter of the bytes)."""
         s = self.input_size
         small = cv2.resize(rgb, (s, s), interpolation=cv2.INTER_AREA)
-        return (small.transpose(2, 0, 1)[None].astype(np.float32)) * np.float32(1 / 255)
+        batch = np.stack([small, cv2.flip(small, 1)]) if mirrored else small[None]
+        return batch.transpose(0, 3, 1, 2).astype(np.float32) * np.float32(1 / 255)
 
     def __call__(self, rgb: np.ndarray) -> SkeletonMap:
         if rgb.ndim != 3 or rgb.shape[2] != 3:
             raise ValueError(f"expected an RGB image (H,W,3), got shape {rgb.shape}")
-        x = self.preprocess(rgb)
+        x = self.preprocess(rgb, mirrored=self.flip)
         if not self.flip:
             logits = self._session.run(None, {"image": x})[0][0, 0]
         else:
-            both = np.concatenate([x, x[..., ::-1]])
-            if self._batched:
-                out = self._session.run(None, {"image": both})[0]
-            else:
-                out = np.concatenate([self._session.run(None, {"image": both[i : i + 1]})[0] for i in range(2)])
+            out = self._run_pair(x)
             logits = 0.5 * (out[0, 0] + out[1, 0, :, ::-1])
         prob = 1.0 / (1.0 + np.exp(-logits))
         h, w = prob.shape
         return SkeletonMap(prob.astype(np.float32), rgb.shape[1] / w, rgb.shape[0] / h)
+
+    def _run_pair(self, x: np.ndarray) -> np.ndarray:
+        """The network's output for the frame and its mirror image (a batch of two)."""
+        if self._mirror_worker is not None:
+            mirror = self._mirror_worker.submit(self._session.run, None, {"image": x[1:]})
+            first = self._session.run(None, {"image": x[:1]})[0]
+            return np.concatenate([first, mirror.result()[0]])
+        if self._batched:
+            return self._session.run(None, {"image": x})[0]
+        return np.concatenate([self._session.run(None, {"image": x[i : i + 1]})[0] for i in range(2)])
+
+
+def open_session(path: Path, threads: int):
+    """An ONNX Runtime CPU session on ``threads`` threads; a bad file is a ``ModelError``."""
+    import onnxruntime as ort
+
+    opts = ort.SessionOptions()
+    opts.intra_op_num_threads = threads
+    opts.inter_op_num_threads = 1
+    opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+    opts.log_severity_level = 3
+    # no busy-waiting of ORT's threads after each run: the scans, the simulator and the server
+    # share these two cores
+    opts.add_session_config_entry("session.intra_op.allow_spinning", "0")
+    try:
+        return ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
+    except Exception as exc:  # noqa: BLE001 - any ORT load failure is a bad weights file
+        raise ModelError(f"cannot load segmentation weights {path}: {exc}") from exc

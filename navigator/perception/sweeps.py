@@ -35,13 +35,15 @@ def side_sweep(
     scale: float = 1.0,
     step: float | None = None,
     samples: int | None = 160,
+    blanked: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Border points P on ``side`` whose ray from A leaves the central row by more than
     ``exclusion_deg``, and the mask sums along each A->P. The central row itself is blanked
     first (a band of four line widths; blank it whole beforehand with ``without_central_row``'s
-    ``row_level``), so rays leaving A do not count its pixels."""
+    ``row_level``, and say ``blanked``), so rays leaving A do not count its pixels."""
     H, W = mask.shape
-    mask = without_central_row(mask, line)
+    if not blanked:
+        mask = without_central_row(mask, line)
     pts = border_points(W, H, side, line.anchor_y, step or max(1.0, (H + W) / 384))
     a = np.array([line.anchor_x, line.anchor_y], np.float32)
     d = pts - a
