@@ -222,3 +222,22 @@ def test_tsm_profile_option(masks, tmp_path):
     assert float(by["2.png"]["bottom_x"]) == pytest.approx(256, abs=3)
     with pytest.raises(SystemExit):
         main(["tsm", str(masks), "--out", str(out), "--tsm-profile", "other"])
+
+
+@pytest.mark.parametrize("bad", ["missing.onnx", "not-a-network.onnx"])
+def test_a_bad_rownav_weights_is_one_line_before_anything_starts(bad, tmp_path, capsys, monkeypatch):
+    (tmp_path / "not-a-network.onnx").write_text("hello")
+    monkeypatch.setenv("ROWNAV_WEIGHTS", str(tmp_path / bad))
+    assert main(["serve", "--port", "1", "--no-viser", "--no-rerun", "--data", str(tmp_path / "data")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("rownav: error: ROWNAV_WEIGHTS:") and bad in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1 and not (tmp_path / "data").exists()
+
+
+def test_an_empty_rownav_weights_is_the_default_network(monkeypatch):
+    from navigator.perception.segment import DEFAULT_ONNX, INT8_ONNX, weights_from_env
+
+    monkeypatch.setenv("ROWNAV_WEIGHTS", "")
+    assert weights_from_env() == DEFAULT_ONNX
+    monkeypatch.setenv("ROWNAV_WEIGHTS", str(INT8_ONNX))
+    assert weights_from_env() == INT8_ONNX

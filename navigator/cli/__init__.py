@@ -6,7 +6,7 @@ import argparse
 import sys
 
 from navigator.cli import detect, replay, serve, sim, sweep, train, trial
-from navigator.cli.common import Help, UsageError, version
+from navigator.cli.common import Help, UsageError, check_weights_env, version
 
 __all__ = ["UsageError", "build_parser", "main"]
 
@@ -33,6 +33,7 @@ def main(argv: list[str] | None = None) -> int:
               " or `rownav sim record-bag ...` (a drive as a rosbag2); see `rownav sim --help`", file=sys.stderr)  # fmt: skip
         return 2
     try:
+        check_weights_env()
         return int(args.func(args) or 0)
     except UsageError as exc:
         print(f"rownav: error: {exc}", file=sys.stderr)

@@ -4,6 +4,7 @@ and the help formatter."""
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 
 
@@ -33,6 +34,19 @@ class Help(argparse.HelpFormatter):
         if "default" in h or d is None or d is False or d is argparse.SUPPRESS or not action.option_strings:
             return h
         return f"{h} (default: %(default)s)"
+
+
+def check_weights_env() -> None:
+    """A ``ROWNAV_WEIGHTS`` that names no loadable network is said once by the command, before it
+    starts anything (not as a traceback from the navigator's process when it first needs it)."""
+    if not os.environ.get("ROWNAV_WEIGHTS"):
+        return
+    from navigator.perception.segment import ModelError, check_weights, weights_from_env
+
+    try:
+        check_weights(weights_from_env())
+    except ModelError as exc:
+        raise UsageError(f"ROWNAV_WEIGHTS: {exc}") from exc
 
 
 def version() -> str:

@@ -50,7 +50,7 @@ class RowSegmenter:
     metadata says (``SINGLE_PASS_KEY``): a distilled network runs in one pass."""
 
     def __init__(self, onnx_path: Path | None = None, threads: int | None = None, flip: bool | None = None) -> None:
-        path = Path(onnx_path or os.environ.get("ROWNAV_WEIGHTS", DEFAULT_ONNX))
+        path = Path(onnx_path or weights_from_env())
         if not path.exists():
             raise ModelError(f"segmentation weights not found at {path}; train them with `rownav train`")
         threads = threads or min(2, os.cpu_count() or 1)
@@ -99,6 +99,19 @@ class RowSegmenter:
         if self._batched:
             return self._session.run(None, {"image": x})[0]
         return np.concatenate([self._session.run(None, {"image": x[i : i + 1]})[0] for i in range(2)])
+
+
+def weights_from_env() -> Path:
+    """The network ``ROWNAV_WEIGHTS`` names for every command, ``DEFAULT_ONNX`` where it is unset
+    or empty."""
+    return Path(os.environ.get("ROWNAV_WEIGHTS") or DEFAULT_ONNX)
+
+
+def check_weights(path: Path) -> None:
+    """A ``ModelError`` unless ``path`` is a network ONNX Runtime loads."""
+    if not path.is_file():
+        raise ModelError(f"{path}: no such network file (the shipped ones: {DEFAULT_ONNX}, {INT8_ONNX})")
+    open_session(path, 1)
 
 
 def open_session(path: Path, threads: int):
